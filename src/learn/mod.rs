@@ -1,0 +1,5 @@
+//! Learning the bottleneck pose from wrist images: the CNNs f and g (candle), their fast CPU
+//! convolution layers, training and uncertainty.
+
+pub mod conv;
+pub mod net;

@@ -1,0 +1,139 @@
+//! Offscreen cameras through mujoco-rs' EGL renderer (Mesa's software device is fine): the
+//! 64×64 wrist camera the networks see, and a third-person camera for people.
+//!
+//! Settings are chosen for speed: the scenes turn MuJoCo's shadow map and multisampling off
+//! (`scenes/common/arena.xml`), sites are hidden, and llvmpipe rasterises in the calling thread
+//! (`LP_NUM_THREADS=0` unless the user set it), which at 64×64 is faster than its worker pool.
+
+use std::path::Path;
+use std::sync::Once;
+
+use mujoco_rs::prelude::*;
+use mujoco_rs::renderer::MjRenderer;
+use mujoco_rs::wrappers::mj_model::traits::ModelType;
+
+use crate::error::{Error, Result};
+use crate::sim::robot::ArmHandles;
+
+/// Packages that provide EGL on Debian/Ubuntu.
+pub const EGL_HINT: &str = "How to fix: install Mesa's EGL (Debian/Ubuntu: `apt-get install libegl1 libegl-mesa0 \
+libgl1-mesa-dri`); on headless machines Mesa's software device (llvmpipe) is enough. If EGL still fails, \
+check `EGL_PLATFORM` / `MESA_LOADER_DRIVER_OVERRIDE` in the environment.";
+
+/// An RGB image, row-major, top row first, 3 bytes per pixel.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Image {
+    /// Width in pixels.
+    pub width: usize,
+    /// Height in pixels.
+    pub height: usize,
+    /// Pixels, RGB interleaved.
+    pub rgb: Vec<u8>,
+}
+
+impl Image {
+    /// Writes the image as PNG, atomically (temporary file, then rename).
+    pub fn save_png(&self, path: &Path) -> Result<()> {
+        let buf = image::RgbImage::from_raw(self.width as u32, self.height as u32, self.rgb.clone())
+            .ok_or_else(|| Error::Invalid("image buffer has the wrong size".into()))?;
+        let tmp = path.with_extension("png.tmp");
+        buf.save_with_format(&tmp, image::ImageFormat::Png)
+            .map_err(|e| Error::Io { op: "writing", path: tmp.clone(), source: std::io::Error::other(e) })?;
+        std::fs::rename(&tmp, path).map_err(Error::io("renaming into", path))
+    }
+
+    /// Mean absolute per-byte difference to another image of the same size.
+    pub fn mean_abs_diff(&self, other: &Image) -> f64 {
+        let n = self.rgb.len().min(other.rgb.len()).max(1);
+        self.rgb.iter().zip(&other.rgb).map(|(a, b)| (*a as f64 - *b as f64).abs()).sum::<f64>() / n as f64
+    }
+
+    /// Standard deviation of the bytes (0 for a blank image).
+    pub fn std_dev(&self) -> f64 {
+        let n = self.rgb.len().max(1) as f64;
+        let m = self.rgb.iter().map(|&v| v as f64).sum::<f64>() / n;
+        (self.rgb.iter().map(|&v| (v as f64 - m).powi(2)).sum::<f64>() / n).sqrt()
+    }
+}
+
+static LP_THREADS: Once = Once::new();
+
+fn single_thread_rasteriser() {
+    LP_THREADS.call_once(|| {
+        if std::env::var_os("LP_NUM_THREADS").is_none() {
+            std::env::set_var("LP_NUM_THREADS", "0");
+        }
+    });
+}
+
+/// One offscreen camera. Not `Send`: build it in the thread that uses it.
+pub struct Camera {
+    renderer: MjRenderer,
+    width: usize,
+    height: usize,
+}
+
+impl Camera {
+    /// A camera rendering the model's camera `cam_id` at `width`×`height`. `show_group3`
+    /// shows geom group 3 (task-space outline and other marks for people).
+    pub fn new(model: &MjModel, cam_id: usize, width: usize, height: usize, show_group3: bool) -> Result<Self> {
+        single_thread_rasteriser();
+        let vis = &model.vis().global;
+        if width > vis.offwidth as usize || height > vis.offheight as usize {
+            return Err(Error::Render {
+                message: format!("{width}×{height} is larger than the model's offscreen buffer {}×{}", vis.offwidth, vis.offheight),
+                hint: "How to fix: raise <visual><global offwidth offheight> in the scene, or ask for a smaller image.".into(),
+            });
+        }
+        let mut renderer = MjRenderer::builder()
+            .width(width as u32)
+            .height(height as u32)
+            .camera(MjvCamera::new_fixed(cam_id))
+            .rgb(true)
+            .depth(false)
+            .build(model)
+            .map_err(|e| Error::Render { message: format!("the EGL renderer did not start ({e:?})"), hint: EGL_HINT.into() })?;
+        let opts = renderer.opts_mut();
+        opts.sitegroup = [0; 6];
+        opts.geomgroup = [1, 1, 1, show_group3 as u8, 0, 0];
+        Ok(Camera { renderer, width, height })
+    }
+
+    /// The wrist camera at `size`×`size`.
+    pub fn wrist(model: &MjModel, arm: &ArmHandles, size: usize) -> Result<Self> {
+        Self::new(model, arm.wrist_cam, size, size, false)
+    }
+
+    /// The third-person camera.
+    pub fn scene(model: &MjModel, arm: &ArmHandles, width: usize, height: usize) -> Result<Self> {
+        Self::new(model, arm.scene_cam, width, height, true)
+    }
+
+    /// Renders the current state into a new image.
+    pub fn render<M: ModelType>(&mut self, data: &mut MjData<M>) -> Result<Image> {
+        let mut rgb = vec![0u8; self.width * self.height * 3];
+        self.render_into(data, &mut rgb)?;
+        Ok(Image { width: self.width, height: self.height, rgb })
+    }
+
+    /// Renders the current state into `out` (width·height·3 bytes).
+    pub fn render_into<M: ModelType>(&mut self, data: &mut MjData<M>, out: &mut [u8]) -> Result<()> {
+        let fail = |e: mujoco_rs::renderer::RendererError| Error::Render { message: format!("{e:?}"), hint: EGL_HINT.into() };
+        self.renderer.sync_data(data).map_err(fail)?;
+        self.renderer.render().map_err(fail)?;
+        let px = self.renderer.rgb_flat().ok_or_else(|| Error::Render {
+            message: "renderer returned no RGB buffer".into(),
+            hint: String::new(),
+        })?;
+        if out.len() != px.len() {
+            return Err(Error::Invalid(format!("render buffer holds {} bytes, image needs {}", out.len(), px.len())));
+        }
+        out.copy_from_slice(px);
+        Ok(())
+    }
+
+    /// Image size (width, height).
+    pub fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
+    }
+}

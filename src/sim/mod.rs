@@ -1,0 +1,16 @@
+//! The simulated robot: scenes, the MuJoCo world stepped at the control rate, the arm's
+//! kinematics and differential IK, the two motion primitives the method needs, and the cameras.
+
+pub mod camera;
+pub mod check;
+pub mod ik;
+pub mod motion;
+pub mod pose;
+pub mod robot;
+pub mod scene;
+pub mod world;
+
+pub use camera::{Camera, Image};
+pub use motion::{LineMove, Twist};
+pub use pose::{vertical, Pose};
+pub use world::World;

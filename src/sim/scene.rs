@@ -1,0 +1,67 @@
+//! Scene files: every `scenes/NAME.xml` is a scene called NAME (shared parts live in
+//! `scenes/common/` and are included, not listed). Names are the contract between the Rust code
+//! and the MJCF: looked up once, at load time.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use mujoco_rs::prelude::*;
+
+use crate::error::{Error, Result};
+
+/// The project's scene directory: `$C2F_SCENES` if set, else `scenes/` next to Cargo.toml.
+pub fn scenes_dir() -> PathBuf {
+    match std::env::var_os("C2F_SCENES") {
+        Some(d) => PathBuf::from(d),
+        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes"),
+    }
+}
+
+/// Every scene name, sorted.
+pub fn list() -> Result<Vec<String>> {
+    let dir = scenes_dir();
+    let mut names = Vec::new();
+    for entry in std::fs::read_dir(&dir).map_err(Error::io("listing scenes in", &dir))? {
+        let entry = entry.map_err(Error::io("listing scenes in", &dir))?;
+        let p = entry.path();
+        if p.extension().is_some_and(|e| e == "xml") && p.is_file() {
+            if let Some(stem) = p.file_stem().and_then(|s| s.to_str()) {
+                names.push(stem.to_string());
+            }
+        }
+    }
+    names.sort();
+    Ok(names)
+}
+
+/// The MJCF file of a named scene; an unknown name is an error listing the available ones.
+pub fn path(name: &str) -> Result<PathBuf> {
+    let names = list()?;
+    if names.iter().any(|n| n == name) {
+        Ok(scenes_dir().join(format!("{name}.xml")))
+    } else {
+        Err(Error::UnknownScene { name: name.to_string(), available: names })
+    }
+}
+
+/// Loads an MJCF file; MuJoCo's message and the file path are kept in the error.
+pub fn load_file(path: &Path) -> Result<Arc<MjModel>> {
+    if !path.is_file() {
+        return Err(Error::ModelLoad { path: path.to_path_buf(), message: "no such file".into() });
+    }
+    match MjModel::from_xml(path) {
+        Ok(m) => Ok(Arc::new(m)),
+        Err(e) => {
+            let message = match e {
+                MjModelError::LoadFailed(s) => s,
+                other => format!("{other:?}"),
+            };
+            Err(Error::ModelLoad { path: path.to_path_buf(), message })
+        }
+    }
+}
+
+/// Loads a named scene.
+pub fn load(name: &str) -> Result<Arc<MjModel>> {
+    load_file(&path(name)?)
+}
