@@ -79,11 +79,14 @@ pub struct MotionConfig {
     pub angular_speed: f64,
     /// Joint speed limits are scaled by this factor (1 = Sawyer's datasheet limits).
     pub joint_speed_scale: f64,
+    /// Straight-line moves ramp their speed up from rest and down to rest over this time, s
+    /// (0 = speed jumps; constant speed in between either way).
+    pub blend_time: f64,
 }
 
 impl Default for MotionConfig {
     fn default() -> Self {
-        MotionConfig { linear_speed: 0.1, angular_speed: 1.0, joint_speed_scale: 1.0 }
+        MotionConfig { linear_speed: 0.1, angular_speed: 1.0, joint_speed_scale: 1.0, blend_time: 0.2 }
     }
 }
 
@@ -162,6 +165,9 @@ impl Config {
         pos("motion.linear_speed", self.motion.linear_speed)?;
         pos("motion.angular_speed", self.motion.angular_speed)?;
         pos("motion.joint_speed_scale", self.motion.joint_speed_scale)?;
+        if !(self.motion.blend_time >= 0.0 && self.motion.blend_time.is_finite()) {
+            return Err(format!("motion.blend_time must be >= 0 (got {})", self.motion.blend_time));
+        }
         pos("task_space.size", self.task_space.size)?;
         pos("task_space.start_height", self.task_space.start_height)?;
         if self.camera.wrist_size == 0 || self.camera.wrist_size > 640 {

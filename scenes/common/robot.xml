@@ -102,13 +102,13 @@
   <actuator>
     <!-- Position servos; gains as public MuJoCo Sawyer models use (800/800/500), efforts and
          limits from the URDF. Joint velocity limits are enforced by the controller. -->
-    <position name="j0" joint="j0" class="arm" kp="800" dampratio="1" ctrlrange="-3.0503 3.0503" forcerange="-80 80"/>
-    <position name="j1" joint="j1" class="arm" kp="800" dampratio="1" ctrlrange="-3.8095 2.2736" forcerange="-80 80"/>
-    <position name="j2" joint="j2" class="arm" kp="800" dampratio="1" ctrlrange="-3.0426 3.0426" forcerange="-40 40"/>
-    <position name="j3" joint="j3" class="arm" kp="800" dampratio="1" ctrlrange="-3.0439 3.0439" forcerange="-40 40"/>
-    <position name="j4" joint="j4" class="arm" kp="500" dampratio="1" ctrlrange="-2.9761 2.9761" forcerange="-9 9"/>
-    <position name="j5" joint="j5" class="arm" kp="500" dampratio="1" ctrlrange="-2.9761 2.9761" forcerange="-9 9"/>
-    <position name="j6" joint="j6" class="arm" kp="500" dampratio="1" ctrlrange="-4.7124 4.7124" forcerange="-9 9"/>
+    <position name="j0" joint="j0" class="arm" kp="3200" dampratio="1" ctrlrange="-3.0503 3.0503" forcerange="-80 80"/>
+    <position name="j1" joint="j1" class="arm" kp="3200" dampratio="1" ctrlrange="-3.8095 2.2736" forcerange="-80 80"/>
+    <position name="j2" joint="j2" class="arm" kp="3200" dampratio="1" ctrlrange="-3.0426 3.0426" forcerange="-40 40"/>
+    <position name="j3" joint="j3" class="arm" kp="3200" dampratio="1" ctrlrange="-3.0439 3.0439" forcerange="-40 40"/>
+    <position name="j4" joint="j4" class="arm" kp="2000" dampratio="1" ctrlrange="-2.9761 2.9761" forcerange="-9 9"/>
+    <position name="j5" joint="j5" class="arm" kp="2000" dampratio="1" ctrlrange="-2.9761 2.9761" forcerange="-9 9"/>
+    <position name="j6" joint="j6" class="arm" kp="2000" dampratio="1" ctrlrange="-4.7124 4.7124" forcerange="-9 9"/>
     <!-- Gripper: one actuator drives finger_l; finger_r follows through finger_couple.
          ctrl 0 = closed, 0.045 = fully open (per finger). Up to 40 N squeeze. -->
     <position name="gripper" joint="finger_l" kp="400" dampratio="1" ctrlrange="0 0.045" forcerange="-40 40"/>

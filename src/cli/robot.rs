@@ -61,8 +61,9 @@ pub fn check(cfg: &Config, poses: usize, seed: u64) -> anyhow::Result<()> {
     let b = vertical(ts.center_x + 0.15, ts.center_y + 0.12, 0.10, 0.6);
     let line = check::line_tracking(&mut world, &a, &b);
     println!(
-        "straight line: max deviation {:.3} mm; speed {:.4} m/s commanded, {:.4} m/s measured, per-step error max {:.1} %",
+        "straight line: max deviation {:.3} mm from the line, overshoot past its end {:.3} mm; speed {:.4} m/s commanded, {:.4} m/s measured, per-step error max {:.1} %",
         line.max_deviation * 1e3,
+        line.overshoot.max(0.0) * 1e3,
         line.commanded_speed,
         line.measured_speed,
         line.max_speed_err * 100.0

@@ -124,8 +124,10 @@ pub fn accuracy(world: &mut World, n: usize, seed: u64) -> AccuracyReport {
 /// Result of the straight-line tracking check.
 #[derive(Debug, Clone)]
 pub struct LineReport {
-    /// Largest distance of the measured tcp from the commanded line, m.
+    /// Largest distance of the measured tcp from the commanded line (perpendicular to it), m.
     pub max_deviation: f64,
+    /// Largest distance the tcp ran past the line's end point (along it) before settling, m.
+    pub overshoot: f64,
     /// Commanded linear speed, m/s.
     pub commanded_speed: f64,
     /// Measured mean speed over the middle 80 % of the move, m/s.
@@ -135,10 +137,11 @@ pub struct LineReport {
     pub max_speed_err: f64,
 }
 
-fn distance_to_segment(p: &nalgebra::Vector3<f64>, a: &nalgebra::Vector3<f64>, b: &nalgebra::Vector3<f64>) -> f64 {
+/// (distance from the infinite line through a and b, signed distance past b along it).
+fn line_distance(p: &nalgebra::Vector3<f64>, a: &nalgebra::Vector3<f64>, b: &nalgebra::Vector3<f64>) -> (f64, f64) {
     let ab = b - a;
-    let t = ((p - a).dot(&ab) / ab.norm_squared()).clamp(0.0, 1.0);
-    (a + ab * t - p).norm()
+    let t = (p - a).dot(&ab) / ab.norm_squared();
+    ((a + ab * t - p).norm(), (t - 1.0) * ab.norm())
 }
 
 /// Moves from `a` to `b` and measures deviation from the line and speed constancy.
@@ -155,11 +158,15 @@ pub fn line_tracking(world: &mut World, a: &Pose, b: &Pose) -> LineReport {
         world.step_toward(&p);
         track.push(world.tcp_pose().translation.vector);
     }
-    world.settle();
-    track.push(world.tcp_pose().translation.vector);
-    let max_deviation = track.iter().map(|p| distance_to_segment(p, &pa, &pb)).fold(0.0, f64::max);
+    let moving = track.len();
+    for _ in 0..world.config().sim.settle_steps {
+        world.step();
+        track.push(world.tcp_pose().translation.vector);
+    }
+    let max_deviation = track.iter().map(|p| line_distance(p, &pa, &pb).0).fold(0.0, f64::max);
+    let overshoot = track.iter().map(|p| line_distance(p, &pa, &pb).1).fold(0.0, f64::max);
     let v = mv.linear_speed();
-    let k = track.len();
+    let k = moving;
     let (lo, hi) = (k / 10, k - k / 10);
     let mut max_speed_err: f64 = 0.0;
     for i in lo.max(1)..hi {
@@ -167,5 +174,5 @@ pub fn line_tracking(world: &mut World, a: &Pose, b: &Pose) -> LineReport {
         max_speed_err = max_speed_err.max((s - v).abs() / v);
     }
     let measured_speed = (track[hi - 1] - track[lo]).norm() / ((hi - 1 - lo) as f64 * dt);
-    LineReport { max_deviation, commanded_speed: v, measured_speed, max_speed_err }
+    LineReport { max_deviation, overshoot, commanded_speed: v, measured_speed, max_speed_err }
 }

@@ -11,13 +11,20 @@ use serde::{Deserialize, Serialize};
 use crate::config::MotionConfig;
 use crate::sim::pose::Pose;
 
-/// A straight-line move from a start pose to a target pose.
+/// A straight-line move from a start pose to a target pose: position interpolated linearly,
+/// orientation by slerp, at constant speed, with short linear speed ramps (`blend_time`) at the
+/// start and the end so that the commanded speed never jumps (a jump kicks the arm off the line).
 #[derive(Debug, Clone)]
 pub struct LineMove {
     start: Pose,
     target: Pose,
-    duration: f64,
-    t: f64,
+    /// Duration at full speed, s.
+    cruise: f64,
+    /// Progress along the line, 0..1.
+    sigma: f64,
+    /// Current speed as a fraction of the full speed, 0..1.
+    frac: f64,
+    blend: f64,
 }
 
 impl LineMove {
@@ -25,26 +32,41 @@ impl LineMove {
     /// angular speed at most `caps.angular_speed`; the slower of the two sets the duration and
     /// the other is scaled so both arrive together (constant speeds along the way).
     pub fn new(start: Pose, target: Pose, caps: &MotionConfig) -> Self {
-        let dist = (target.translation.vector - start.translation.vector).norm();
-        let ang = start.rotation.angle_to(&target.rotation);
-        let duration = (dist / caps.linear_speed).max(ang / caps.angular_speed);
-        LineMove { start, target, duration, t: 0.0 }
+        Self::with_speed(start, target, caps, 0.0)
     }
 
-    /// Starts a new line from `from` (normally the current commanded pose) to `target`.
+    fn with_speed(start: Pose, target: Pose, caps: &MotionConfig, frac: f64) -> Self {
+        let dist = (target.translation.vector - start.translation.vector).norm();
+        let ang = start.rotation.angle_to(&target.rotation);
+        let cruise = (dist / caps.linear_speed).max(ang / caps.angular_speed);
+        LineMove { start, target, cruise, sigma: if cruise > 0.0 { 0.0 } else { 1.0 }, frac, blend: caps.blend_time }
+    }
+
+    /// Starts a new line from `from` (normally the current commanded pose) to `target`, keeping
+    /// the current speed (no new ramp-up).
     pub fn retarget(&mut self, from: Pose, target: Pose, caps: &MotionConfig) {
-        *self = LineMove::new(from, target, caps);
+        *self = LineMove::with_speed(from, target, caps, self.frac);
     }
 
     /// Advances by `dt` seconds and returns the pose to command now.
     pub fn advance(&mut self, dt: f64) -> Pose {
-        self.t = (self.t + dt).min(self.duration);
-        self.at(self.t)
+        if self.sigma < 1.0 {
+            let remaining = 1.0 - self.sigma;
+            let (accel, brake) = if self.blend > 0.0 {
+                ((self.frac + dt / self.blend).min(1.0), (2.0 * self.cruise * remaining / self.blend).sqrt())
+            } else {
+                (1.0, 1.0)
+            };
+            self.frac = accel.min(brake).max(0.0);
+            let step = self.frac * dt / self.cruise;
+            self.sigma = if step >= remaining { 1.0 } else { self.sigma + step };
+        }
+        self.at_fraction(self.sigma)
     }
 
-    /// The pose on the line at time `t` since its start.
-    pub fn at(&self, t: f64) -> Pose {
-        let s = if self.duration > 0.0 { (t / self.duration).clamp(0.0, 1.0) } else { 1.0 };
+    /// The pose at progress `s` (0 = start, 1 = target).
+    pub fn at_fraction(&self, s: f64) -> Pose {
+        let s = s.clamp(0.0, 1.0);
         let p = self.start.translation.vector.lerp(&self.target.translation.vector, s);
         let r = self.start.rotation.slerp(&self.target.rotation, s);
         Isometry3::from_parts(Translation3::from(p), r)
@@ -52,18 +74,18 @@ impl LineMove {
 
     /// True once the commanded pose has reached the target.
     pub fn done(&self) -> bool {
-        self.t >= self.duration
+        self.sigma >= 1.0
     }
 
-    /// Total duration, s.
+    /// Duration at full speed (without the ramps), s.
     pub fn duration(&self) -> f64 {
-        self.duration
+        self.cruise
     }
 
-    /// Linear speed along the line, m/s.
+    /// Linear speed along the line at full speed, m/s.
     pub fn linear_speed(&self) -> f64 {
-        if self.duration > 0.0 {
-            (self.target.translation.vector - self.start.translation.vector).norm() / self.duration
+        if self.cruise > 0.0 {
+            (self.target.translation.vector - self.start.translation.vector).norm() / self.cruise
         } else {
             0.0
         }
@@ -129,12 +151,26 @@ mod tests {
         let mut m = LineMove::new(a, b, &caps);
         let d = 0.1f64.powi(2) * 2.0 + 0.04;
         assert!((m.duration() - (d.sqrt() / 0.1).max(0.8)).abs() < 1e-12);
-        let mut prev = a;
+        let dt = 1.0 / 30.0;
+        let mut poses = vec![a];
         while !m.done() {
-            let p = m.advance(1.0 / 30.0);
-            prev = p;
+            poses.push(m.advance(dt));
+            assert!(poses.len() < 1000);
         }
-        assert!((prev.translation.vector - b.translation.vector).norm() < 1e-12);
+        let last = poses.last().unwrap();
+        assert!((last.translation.vector - b.translation.vector).norm() < 1e-12);
+        // Speed: ramps up, cruises at exactly the cap, ramps down; never above the cap.
+        let speeds: Vec<f64> =
+            poses.windows(2).map(|w| (w[1].translation.vector - w[0].translation.vector).norm() / dt).collect();
+        let v = m.linear_speed();
+        assert!(speeds.iter().all(|&s| s <= v * (1.0 + 1e-9)));
+        let n = speeds.len();
+        for s in &speeds[n / 10..n - n / 10] {
+            assert!((s - v).abs() < 1e-9, "{s} vs {v}");
+        }
+        // Total time = cruise + one blend time (ramps of blend/2 average speed each end).
+        let t = n as f64 * dt;
+        assert!((t - (m.duration() + caps.blend_time)).abs() < 2.0 * dt, "{t}");
     }
 
     #[test]

@@ -197,6 +197,8 @@ impl World {
         let out = ik::solve(&mut self.kin, &self.q_cmd, target, &posture, &self.cfg.ik);
         let dt = self.dt();
         let mut dq = out.q - self.q_cmd;
+        // One common scale for every joint keeps the tcp on its path (to first order) while the
+        // joint speed limits hold.
         let mut scale: f64 = 1.0;
         for i in 0..DOF {
             let cap = JOINT_SPEED[i] * self.cfg.motion.joint_speed_scale * dt;

@@ -1,0 +1,155 @@
+//! The foundation's acceptance checks: reachability, IK + servo accuracy through the physics,
+//! straight-line tracking, the first axiom (twist replay is invariant to the start pose), the
+//! wrist camera, and clear errors for bad scenes.
+
+use c2f::config::Config;
+use c2f::sim::check;
+use c2f::sim::pose::{vertical, Pose};
+use c2f::sim::{Camera, Twist, World};
+use std::process::Command;
+
+fn world() -> World {
+    World::load("arm", &Config::default()).expect("arm scene loads")
+}
+
+#[test]
+fn whole_task_space_is_reachable() {
+    let mut w = world();
+    let rep = check::reachability(&mut w, 500, 1);
+    assert!(rep.failures.is_empty(), "unreachable: {:?}", &rep.failures[..rep.failures.len().min(5)]);
+}
+
+#[test]
+fn ik_and_servos_reach_100_random_poses() {
+    let mut w = world();
+    let rep = check::accuracy(&mut w, 100, 7);
+    eprintln!("max {:.4} mm / {:.5}°", rep.max_pos_err * 1e3, rep.max_rot_err.to_degrees());
+    assert!(rep.max_pos_err <= 1e-3, "max position error {:.3} mm", rep.max_pos_err * 1e3);
+    assert!(rep.max_rot_err.to_degrees() <= 0.2, "max orientation error {:.3}°", rep.max_rot_err.to_degrees());
+}
+
+#[test]
+fn straight_line_is_straight_and_steady() {
+    let mut w = world();
+    for (a, b) in [
+        (vertical(0.45, -0.15, 0.40, -0.5), vertical(0.75, 0.12, 0.10, 0.6)),
+        (vertical(0.60, 0.00, 0.50, 0.0), vertical(0.62, 0.03, 0.05, -0.3)),
+        (vertical(0.78, 0.18, 0.30, 1.2), vertical(0.42, -0.18, 0.30, -1.2)),
+    ] {
+        let rep = check::line_tracking(&mut w, &a, &b);
+        eprintln!("{rep:?}");
+        assert!(rep.max_deviation <= 1e-3, "deviation {:.3} mm", rep.max_deviation * 1e3);
+        assert!(rep.max_speed_err <= 0.05, "speed error {:.1} %", rep.max_speed_err * 100.0);
+    }
+}
+
+/// A 3 s demonstration-like motion: down, sideways, twisting, back up.
+fn scripted_path(start: &Pose, t: f64) -> Pose {
+    let s = (t / 3.0).min(1.0);
+    let local = vertical(0.06 * (std::f64::consts::PI * s).sin(), 0.04 * s, 0.0, 0.6 * s);
+    // `local` is a vertical pose (z down) expressed at the origin; express it relative to start.
+    let down = vertical(0.0, 0.0, 0.0, 0.0);
+    let rel = down.inverse() * local;
+    let mut p = start * rel;
+    p.translation.vector.z -= 0.08 * (std::f64::consts::PI * s).sin();
+    p
+}
+
+fn run_stream(w: &mut World, start: &Pose, stream: &[Twist]) -> Vec<Pose> {
+    w.reset();
+    w.teleport(start).expect("start reachable");
+    let mut out = vec![start.inverse() * w.tcp_pose()];
+    for tw in stream {
+        w.step_twist(tw);
+        out.push(start.inverse() * w.tcp_pose());
+    }
+    out
+}
+
+#[test]
+fn first_axiom_twist_replay_is_invariant_to_start_pose() {
+    let mut w = world();
+    let dt = w.dt();
+    let a = vertical(0.55, -0.05, 0.25, 0.2);
+    // Record: execute the scripted path from A and log the measured tcp-frame twists.
+    w.reset();
+    w.teleport(&a).unwrap();
+    let mut poses = vec![w.tcp_pose()];
+    for k in 1..=90 {
+        w.step_toward(&scripted_path(&a, k as f64 * dt));
+        poses.push(w.tcp_pose());
+    }
+    let stream: Vec<Twist> = poses.windows(2).map(|p| Twist::between(&p[0], &p[1], dt, 0.04)).collect();
+    assert_eq!(stream.len(), 90); // 3 s at 30 Hz
+    // Replay from A and from A' shifted by (12, −9) cm and rotated 40° about the vertical.
+    let b = vertical(0.67, 0.04, 0.25, 0.2 + 40f64.to_radians());
+    let ra = run_stream(&mut w, &a, &stream);
+    let rb = run_stream(&mut w, &b, &stream);
+    let mut drift: f64 = 0.0;
+    let mut rot: f64 = 0.0;
+    for (pa, pb) in ra.iter().zip(&rb) {
+        drift = drift.max((pa.translation.vector - pb.translation.vector).norm());
+        rot = rot.max(pa.rotation.angle_to(&pb.rotation));
+    }
+    let travelled = (ra[45].translation.vector - ra[0].translation.vector).norm();
+    eprintln!("drift {:.4} mm, {:.4}°, path reaches {:.1} cm from start", drift * 1e3, rot.to_degrees(), travelled * 100.0);
+    assert!(travelled > 0.05, "the stream must actually move the arm");
+    assert!(drift <= 1e-3, "replays differ by {:.3} mm in the start frame", drift * 1e3);
+}
+
+#[test]
+fn wrist_image_is_not_blank_and_changes_when_the_arm_moves() {
+    let mut w = world();
+    let mut cam = Camera::wrist(w.model(), &w.arm, 64).expect("EGL renderer");
+    w.teleport(&vertical(0.6, 0.0, 0.3, 0.0)).unwrap();
+    let a = cam.render(&mut w.data).unwrap();
+    assert_eq!(a.rgb.len(), 64 * 64 * 3);
+    assert!(a.std_dev() > 5.0, "wrist image looks blank (std {:.2})", a.std_dev());
+    w.move_line(&vertical(0.65, 0.05, 0.25, 0.3));
+    let b = cam.render(&mut w.data).unwrap();
+    let d = a.mean_abs_diff(&b);
+    assert!(d > 2.0, "image did not change after moving (mean abs diff {d:.2})");
+    // Same state, same image: rendering is deterministic.
+    let c = cam.render(&mut w.data).unwrap();
+    assert_eq!(b, c);
+}
+
+#[test]
+fn unknown_scene_lists_the_available_names() {
+    let e = World::load("no-such-scene", &Config::default()).err().expect("must fail");
+    let s = e.to_string();
+    assert!(s.contains("no-such-scene") && s.contains("arm"), "{s}");
+    let out = Command::new(env!("CARGO_BIN_EXE_c2f")).args(["render", "--out", "/tmp/c2f-x", "--scene", "nope"]).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("unknown scene 'nope'") && err.contains("arm"), "{err}");
+}
+
+#[test]
+fn malformed_mjcf_reports_mujocos_message_and_the_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("broken.xml");
+    std::fs::write(&bad, "<mujoco><worldbody><body name='a'><geom type='sphere'/></body></worldbody>").unwrap();
+    let e = c2f::sim::scene::load_file(&bad).err().expect("must fail");
+    let s = e.to_string();
+    assert!(s.contains("broken.xml") && s.to_lowercase().contains("xml"), "{s}");
+    let out = Command::new(env!("CARGO_BIN_EXE_c2f"))
+        .env("C2F_SCENES", dir.path())
+        .args(["render", "--out", dir.path().join("o").to_str().unwrap(), "--scene", "broken"])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("broken.xml") && err.contains("MuJoCo could not load"), "{err}");
+}
+
+#[test]
+fn bad_config_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("c.yaml");
+    std::fs::write(&f, "motion:\n  linear_sped: 0.2\n").unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_c2f")).args(["--config", f.to_str().unwrap(), "config"]).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("linear_sped") && err.contains("line 2"), "{err}");
+}
