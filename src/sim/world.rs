@@ -62,7 +62,7 @@ impl World {
     pub fn new(model: Arc<MjModel>, cfg: &Config) -> Result<World> {
         let substeps = cfg.sim.substeps()?;
         let ts = model.ffi().opt.timestep;
-        if (ts - cfg.sim.timestep).abs() > 1e-12 {
+        if (ts - cfg.sim.timestep).abs() > 1e-9 {
             return Err(Error::Config {
                 source_name: "sim".into(),
                 message: format!("model time step {ts} differs from sim.timestep {}", cfg.sim.timestep),
