@@ -20,8 +20,7 @@
     <texture name="floor_tex" type="2d" builtin="checker" width="256" height="256"
              rgb1="0.32 0.34 0.36" rgb2="0.28 0.30 0.32"/>
     <material name="floor" texture="floor_tex" texrepeat="8 8"/>
-    <texture name="sky" type="skybox" builtin="gradient" rgb1="0.75 0.8 0.85" rgb2="0.45 0.5 0.55"
-             width="64" height="64"/>
+    <material name="backdrop" rgba="0.62 0.67 0.72 1" specular="0" shininess="0"/>
   </asset>
   <worldbody>
     <light name="key" pos="0.6 -0.6 2.0" dir="0 0.3 -1" directional="true" castshadow="false"
@@ -36,6 +35,12 @@
     <!-- Task space: 40 x 40 cm centred at (0.6, 0); see config `task_space`. -->
     <geom name="task_space" type="box" pos="0.6 0 0.0005" size="0.2 0.2 0.0005"
           rgba="0.2 0.6 1 0.15" group="3" contype="0" conaffinity="0"/>
+    <!-- Backdrop walls for the third-person camera (group 3, so the wrist camera never draws
+         them; a skybox would cost the 64x64 wrist render ~25 %). -->
+    <geom name="backdrop_back" type="box" pos="-1.6 0 0.5" size="0.01 3 1.5" material="backdrop" group="3"
+          contype="0" conaffinity="0"/>
+    <geom name="backdrop_side" type="box" pos="0 2.2 0.5" size="3 0.01 1.5" material="backdrop" group="3"
+          contype="0" conaffinity="0"/>
     <camera name="scene" pos="1.55 -0.95 0.95" xyaxes="0.55 0.835 0 -0.38 0.25 0.89" fovy="45"/>
   </worldbody>
 </mujoco>
