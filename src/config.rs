@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 use crate::error::{Error, Result};
+use crate::learn::collect::CollectConfig;
 use crate::sim::ik::IkOptions;
 
 /// The whole configuration.
@@ -24,6 +25,8 @@ pub struct Config {
     pub camera: CameraConfig,
     /// The task space the objects are placed in.
     pub task_space: TaskSpace,
+    /// Self-supervised data collection (datasets D and E).
+    pub collect: CollectConfig,
 }
 
 /// Physics and control timing.
@@ -179,6 +182,7 @@ impl Config {
             return Err("camera.scene_width/scene_height must be within 640×480 (the scenes' offscreen buffer)".into());
         }
         self.ik.validate()?;
+        self.collect.validate()?;
         Ok(())
     }
 }

@@ -52,6 +52,13 @@ pub fn to_mujoco_quat(q: &UnitQuaternion<f64>) -> [f64; 4] {
     [q.w, q.i, q.j, q.k]
 }
 
+/// The vertical pose with the same position and yaw as `p`: the idealised frame in which the
+/// harness expresses T_EB (the arm is kept vertical; this removes its servo tilt, ~0.01°).
+pub fn vertical_part(p: &Pose) -> Pose {
+    let t = p.translation.vector;
+    vertical(t.x, t.y, t.z, yaw_of(&p.rotation))
+}
+
 /// Planar description (x, y, yaw) of a vertical pose `b` seen from a vertical pose `e`
 /// (both pointing down): the coordinates of T_EB that the networks regress.
 pub fn planar_in(e: &Pose, b: &Pose) -> (f64, f64, f64) {

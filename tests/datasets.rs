@@ -1,0 +1,136 @@
+//! Datasets D and E: labels agree with geometry, collection is deterministic, and the cache is
+//! reused, rebuilt on a config change, and rebuilt when a file is damaged.
+
+use c2f::config::Config;
+use c2f::learn::collect::{collect, dataset_inputs, load_or_collect, CacheOutcome, Setup};
+use c2f::learn::dataset::Kind;
+use c2f::sim::pose::{vertical, vertical_part, Pose};
+use c2f::sim::World;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+
+/// The bare arm scene with its marker block; bottleneck 4 cm above the block.
+struct Marker;
+
+impl Setup for Marker {
+    fn name(&self) -> String {
+        "arm-marker".into()
+    }
+    fn new_world(&self, cfg: &Config) -> c2f::Result<World> {
+        World::load("arm", cfg)
+    }
+    fn reset(&self, world: &mut World) -> c2f::Result<()> {
+        world.reset();
+        Ok(())
+    }
+    fn bottleneck(&self) -> Pose {
+        vertical(0.61, 0.01, 0.10, 0.3)
+    }
+    fn fingerprint(&self) -> String {
+        "arm-v1".into()
+    }
+}
+
+fn same(a: &c2f::learn::dataset::Dataset, b: &c2f::learn::dataset::Dataset) -> bool {
+    a.images == b.images && a.samples == b.samples && a.meta.key == b.meta.key
+}
+
+fn small_cfg(n: usize) -> Config {
+    let mut cfg = Config::default();
+    cfg.collect.trajectories_d = n;
+    cfg.collect.trajectories_e = n;
+    cfg
+}
+
+#[test]
+fn labels_agree_with_geometry() {
+    let cfg = small_cfg(2);
+    for kind in [Kind::D, Kind::E] {
+        let ds = collect(&Marker, &cfg, kind, 2, 3, dataset_inputs(&Marker, &cfg, kind, 3), &|_| {}).unwrap();
+        assert!(ds.len() > 5, "{kind:?}: only {} samples", ds.len());
+        let b = Marker.bottleneck();
+        let mut worst = (0.0f64, 0.0f64);
+        for s in &ds.samples {
+            let e = vertical_part(&vertical(s.tcp[0], s.tcp[1], s.tcp[2], s.tcp[3]));
+            let t_eb = Isometry3::from_parts(
+                Translation3::new(s.x, s.y, s.dz),
+                UnitQuaternion::from_axis_angle(&Vector3::z_axis(), s.yaw),
+            );
+            let got = e * t_eb;
+            worst.0 = worst.0.max((got.translation.vector - b.translation.vector).norm());
+            worst.1 = worst.1.max(got.rotation.angle_to(&b.rotation));
+            if kind == Kind::D {
+                assert!(s.dz > 0.0, "D sample below the bottleneck height");
+            } else {
+                assert!(s.dz.abs() < 1e-3, "E sample off the bottleneck height by {} m", s.dz);
+            }
+        }
+        assert!(worst.0 < 1e-4 && worst.1.to_degrees() < 0.01, "{kind:?}: {:.5} mm, {:.5}°", worst.0 * 1e3, worst.1.to_degrees());
+        // Images are real renders, not blank.
+        let img = ds.image(0);
+        let mean = img.iter().map(|&v| v as f64).sum::<f64>() / img.len() as f64;
+        let var = img.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / img.len() as f64;
+        assert!(var.sqrt() > 3.0);
+    }
+}
+
+#[test]
+fn same_seed_gives_byte_identical_datasets() {
+    let cfg = small_cfg(3);
+    let a = collect(&Marker, &cfg, Kind::D, 3, 11, dataset_inputs(&Marker, &cfg, Kind::D, 11), &|_| {}).unwrap();
+    let b = collect(&Marker, &cfg, Kind::D, 3, 11, dataset_inputs(&Marker, &cfg, Kind::D, 11), &|_| {}).unwrap();
+    assert!(a.images == b.images, "images differ");
+    assert!(a.samples == b.samples, "labels differ");
+    assert_eq!(a.meta.images_sha256, b.meta.images_sha256);
+    let c = collect(&Marker, &cfg, Kind::D, 3, 12, dataset_inputs(&Marker, &cfg, Kind::D, 12), &|_| {}).unwrap();
+    assert!(a.samples != c.samples, "another seed must give other trajectories");
+}
+
+#[test]
+fn cache_is_reused_rebuilt_on_change_and_on_damage() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = small_cfg(2);
+    let (a, o) = load_or_collect(&Marker, &cfg, Kind::E, 5, dir.path(), &|_| {}).unwrap();
+    assert_eq!(o, CacheOutcome::Collected);
+    let (b, o) = load_or_collect(&Marker, &cfg, Kind::E, 5, dir.path(), &|_| {}).unwrap();
+    assert_eq!(o, CacheOutcome::Reused);
+    assert!(same(&a, &b));
+    // A changed configuration gets its own key: collected, not reused.
+    let mut cfg2 = cfg.clone();
+    cfg2.collect.e_target_pos = 0.01;
+    let (_, o) = load_or_collect(&Marker, &cfg2, Kind::E, 5, dir.path(), &|_| {}).unwrap();
+    assert_eq!(o, CacheOutcome::Collected);
+    // Damage: truncate the images file, then flip a byte in the labels.
+    let key = c2f::learn::dataset::key_of(&dataset_inputs(&Marker, &cfg, Kind::E, 5));
+    let ddir = c2f::learn::collect::dataset_dir(dir.path(), &Marker, Kind::E, &key);
+    let img = ddir.join("images.u8");
+    let bytes = std::fs::read(&img).unwrap();
+    std::fs::write(&img, &bytes[..bytes.len() - 100]).unwrap();
+    let (c, o) = load_or_collect(&Marker, &cfg, Kind::E, 5, dir.path(), &|_| {}).unwrap();
+    assert!(matches!(&o, CacheOutcome::Rebuilt(why) if why.contains("truncated")), "{o:?}");
+    assert!(same(&c, &a));
+    let lab = ddir.join("labels.f64");
+    let mut bytes = std::fs::read(&lab).unwrap();
+    bytes[17] ^= 0x40;
+    std::fs::write(&lab, &bytes).unwrap();
+    let (d, o) = load_or_collect(&Marker, &cfg, Kind::E, 5, dir.path(), &|_| {}).unwrap();
+    assert!(matches!(&o, CacheOutcome::Rebuilt(why) if why.contains("checksum")), "{o:?}");
+    assert!(same(&d, &a));
+}
+
+#[test]
+fn zero_trajectories_is_an_error() {
+    let cfg = small_cfg(1);
+    let e = collect(&Marker, &cfg, Kind::D, 0, 1, serde_json::json!({}), &|_| {}).unwrap_err();
+    assert!(e.to_string().contains("at least 1"), "{e}");
+    let e = Config::from_yaml_str("collect:\n  trajectories_d: 0\n", "x.yaml").unwrap_err();
+    assert!(e.to_string().contains("trajectories_d"), "{e}");
+}
+
+#[test]
+fn unwritable_cache_dir_is_a_clear_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("not-a-dir");
+    std::fs::write(&file, b"x").unwrap();
+    let e = load_or_collect(&Marker, &small_cfg(1), Kind::E, 1, &file.join("sub"), &|_| {}).unwrap_err();
+    assert!(e.to_string().contains("cache directory") && e.to_string().contains("--cache"), "{e}");
+}
