@@ -6,6 +6,10 @@
             meshdir="../assets/meshes"/>
   <!-- 1/480 s physics step: 16 steps per 30 Hz control period. -->
   <option timestep="0.00208333333" integrator="implicitfast" cone="elliptic" impratio="5"/>
+  <!-- Fixed model statistics: MuJoCo scales the cameras' near clip plane (map/znear) by the
+       model's extent, so without this the backdrop walls would push it out to ~9 cm and clip
+       objects right under the wrist camera. extent 2 → near plane 2 cm. -->
+  <statistic extent="2" center="0.5 0 0.3"/>
   <visual>
     <quality shadowsize="0" offsamples="0"/>
     <global offwidth="640" offheight="480" fovy="45"/>
