@@ -9,6 +9,7 @@ use std::path::Path;
 
 use crate::error::{Error, Result};
 use crate::learn::collect::CollectConfig;
+use crate::learn::train::TrainConfig;
 use crate::sim::ik::IkOptions;
 
 /// The whole configuration.
@@ -27,6 +28,8 @@ pub struct Config {
     pub task_space: TaskSpace,
     /// Self-supervised data collection (datasets D and E).
     pub collect: CollectConfig,
+    /// Training of f and g.
+    pub train: TrainConfig,
 }
 
 /// Physics and control timing.
@@ -183,6 +186,7 @@ impl Config {
         }
         self.ik.validate()?;
         self.collect.validate()?;
+        self.train.validate()?;
         Ok(())
     }
 }

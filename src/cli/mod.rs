@@ -8,6 +8,8 @@ use clap::{Parser, Subcommand};
 
 use crate::config::Config;
 
+mod bench;
+mod learn;
 mod robot;
 
 /// Coarse-to-fine imitation learning (Johns, ICRA 2021) reproduced in MuJoCo.
@@ -47,6 +49,82 @@ pub enum Command {
     },
     /// Print the effective configuration as YAML.
     Config,
+    /// Regenerate one of the paper's tables in simulation.
+    #[command(subcommand)]
+    Bench(BenchCommand),
+    /// Collect the self-supervised datasets D (for f) and E (for g) of a scene (cached).
+    Collect {
+        /// Scene name: a reaching object (see `c2f list`).
+        #[arg(long)]
+        scene: String,
+        /// Which datasets: d, e or both.
+        #[arg(long, default_value = "both")]
+        kind: String,
+        #[command(flatten)]
+        common: LearnArgs,
+    },
+    /// Train f on D and g on E for a scene (datasets and networks are cached).
+    Train {
+        /// Scene name: a reaching object (see `c2f list`).
+        #[arg(long)]
+        scene: String,
+        /// Which networks: f (on D), g (on E) or both.
+        #[arg(long, default_value = "both")]
+        net: String,
+        #[command(flatten)]
+        common: LearnArgs,
+    },
+}
+
+/// The benchmarks.
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// Table I: the eleven bottleneck estimators on the seven reaching objects.
+    Reaching(bench::ReachingArgs),
+}
+
+/// Options shared by the learning commands.
+#[derive(Debug, clap::Args)]
+pub struct LearnArgs {
+    /// Seed of trajectories, bottlenecks, initialisation and dropout.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Trajectories per dataset (overrides collect.trajectories_d and _e).
+    #[arg(long)]
+    pub trajectories: Option<usize>,
+    /// Smoke-run preset: at most 8 trajectories per dataset and 4 epochs.
+    #[arg(long)]
+    pub quick: bool,
+    /// Cache directory for datasets and networks (default: $C2F_CACHE or ./cache).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+}
+
+impl LearnArgs {
+    /// Applies the options to a configuration; returns the cache directory.
+    pub fn apply(&self, cfg: &mut Config) -> anyhow::Result<PathBuf> {
+        if self.quick {
+            learn::quick(cfg);
+        }
+        if let Some(n) = self.trajectories {
+            if n == 0 {
+                anyhow::bail!("--trajectories must be at least 1 (got 0)");
+            }
+            cfg.collect.trajectories_d = n;
+            cfg.collect.trajectories_e = n;
+        }
+        Ok(self.cache.clone().unwrap_or_else(crate::learn::dataset::default_cache_dir))
+    }
+}
+
+fn kinds(s: &str, d: &str, e: &str) -> anyhow::Result<Vec<crate::learn::dataset::Kind>> {
+    use crate::learn::dataset::Kind;
+    match s.to_ascii_lowercase().as_str() {
+        x if x == d => Ok(vec![Kind::D]),
+        x if x == e => Ok(vec![Kind::E]),
+        "both" => Ok(vec![Kind::D, Kind::E]),
+        other => anyhow::bail!("unknown choice '{other}'; use {d}, {e} or both"),
+    }
 }
 
 /// Loads the configuration named by `--config`, or the defaults.
@@ -69,6 +147,17 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Render { out, scene } => robot::render(&cfg, &scene, &out),
         Command::CheckRobot { poses, seed } => robot::check(&cfg, poses, seed),
+        Command::Bench(BenchCommand::Reaching(args)) => bench::reaching(cfg, &args),
+        Command::Collect { scene, kind, common } => {
+            let mut cfg = cfg;
+            let cache = common.apply(&mut cfg)?;
+            learn::collect(&cfg, &scene, &kinds(&kind, "d", "e")?, common.seed, &cache)
+        }
+        Command::Train { scene, net, common } => {
+            let mut cfg = cfg;
+            let cache = common.apply(&mut cfg)?;
+            learn::train(&cfg, &scene, &kinds(&net, "f", "g")?, common.seed, &cache)
+        }
         Command::Config => {
             print!("{}", cfg.to_yaml());
             Ok(())

@@ -5,3 +5,6 @@ pub mod collect;
 pub mod conv;
 pub mod dataset;
 pub mod net;
+pub mod setups;
+pub mod train;
+pub mod uncertainty;

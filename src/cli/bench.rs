@@ -1,0 +1,128 @@
+//! `bench reaching` (and later `bench imitation`): progress bars, stage timings, result files.
+
+use std::path::PathBuf;
+
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+
+use crate::bench::reaching::{self, Hooks, ReachingOptions};
+use crate::config::Config;
+use crate::estimate::Method;
+
+/// Options of `bench reaching`.
+#[derive(Debug, clap::Args)]
+pub struct ReachingArgs {
+    /// Comma-separated reaching objects (default: all seven; see `c2f list`).
+    #[arg(long, value_delimiter = ',')]
+    pub objects: Option<Vec<String>>,
+    /// A user's own object: an MJCF file with one mocap body named `object` (see README). May be
+    /// repeated; with no --objects, only these are run.
+    #[arg(long = "object", value_name = "PATH.xml")]
+    pub object_files: Vec<PathBuf>,
+    /// Test poses per object (the paper: 5).
+    #[arg(long, default_value_t = 5)]
+    pub poses: usize,
+    /// Trajectories in D (the paper: 50).
+    #[arg(long)]
+    pub trajectories: Option<usize>,
+    /// Comma-separated methods (default: all eleven), e.g. `oracle,filtering-prior`.
+    #[arg(long, value_delimiter = ',')]
+    pub methods: Option<Vec<String>>,
+    /// Seed of everything random in the run.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Smoke-run preset: 8 trajectories, 4 epochs, 2 poses.
+    #[arg(long)]
+    pub quick: bool,
+    /// Output directory of reaching.{md,csv,tex,json}.
+    #[arg(long, default_value = "results")]
+    pub out: PathBuf,
+    /// Cache directory (default: $C2F_CACHE or ./cache).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+}
+
+fn style() -> ProgressStyle {
+    ProgressStyle::with_template("{msg:32} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}")
+        .unwrap_or_else(|_| ProgressStyle::default_bar())
+        .progress_chars("=> ")
+}
+
+/// `c2f bench reaching`.
+pub fn reaching(mut cfg: Config, a: &ReachingArgs) -> anyhow::Result<()> {
+    let mut poses = a.poses;
+    if a.quick {
+        super::learn::quick(&mut cfg);
+        poses = poses.min(2);
+    }
+    if let Some(n) = a.trajectories {
+        anyhow::ensure!(n > 0, "--trajectories must be at least 1 (got 0)");
+        cfg.collect.trajectories_d = n;
+    }
+    let objects = match (&a.objects, a.object_files.is_empty()) {
+        (Some(o), _) => o.clone(),
+        (None, true) => crate::tasks::reach::OBJECTS.iter().map(|s| s.to_string()).collect(),
+        (None, false) => vec![],
+    };
+    let methods = match &a.methods {
+        Some(m) => m.iter().map(|n| Method::from_name(n)).collect::<Result<Vec<_>, _>>()?,
+        None => Method::all().to_vec(),
+    };
+    let opts = ReachingOptions {
+        objects,
+        object_files: a.object_files.clone(),
+        poses,
+        seed: a.seed,
+        methods,
+        mc_samples: 50,
+        out: a.out.clone(),
+        cache: a.cache.clone().unwrap_or_else(crate::learn::dataset::default_cache_dir),
+    };
+    let mp = MultiProgress::new();
+    let stage = mp.add(ProgressBar::new_spinner());
+    let work = mp.add(ProgressBar::new(0));
+    work.set_style(style());
+    let hooks = Hooks {
+        stage: &|s: &str| {
+            stage.set_message(s.to_string());
+            stage.tick();
+            work.set_position(0);
+        },
+        episode: &|d, n| {
+            work.set_length(n as u64);
+            work.set_message("approaches");
+            work.set_position(d as u64);
+        },
+        collect: &|k| {
+            work.set_length(cfg.collect.trajectories_d as u64);
+            work.set_message("trajectories");
+            work.set_position(k as u64);
+        },
+        epoch: &|e, m, tl, vl| {
+            work.set_length(m as u64);
+            work.set_message(format!("epochs (loss {tl:.3}/{vl:.3})"));
+            work.set_position(e as u64);
+        },
+    };
+    let r = reaching::run(&cfg, &opts, &hooks)?;
+    stage.finish_and_clear();
+    work.finish_and_clear();
+    println!("{:24} {:>9} {:>9} {:>9} {:>9}", "method", "pos mm", "ori °", "paper mm", "paper °");
+    for m in &r.methods {
+        let p = r.paper.iter().find(|p| p.name == m.name);
+        println!(
+            "{:24} {:9.1} {:9.1} {:>9} {:>9}",
+            m.name,
+            m.pos_mm.mean,
+            m.ori_deg.mean,
+            p.map(|p| format!("{:.1}", p.pos_mm.mean)).unwrap_or_default(),
+            p.map(|p| format!("{:.1}", p.ori_deg.mean)).unwrap_or_default()
+        );
+    }
+    for f in &r.findings {
+        println!("{}: {} — {}", if f.holds { "holds" } else { "does not hold" }, f.claim, f.evidence);
+    }
+    let st: Vec<String> = r.provenance.stages.iter().map(|(s, t)| format!("{s} {t:.1} s")).collect();
+    println!("stages: {}; total {:.1} s", st.join(", "), r.provenance.wall_time_s);
+    println!("wrote {}/reaching.{{md,csv,tex,json}}", opts.out.display());
+    Ok(())
+}

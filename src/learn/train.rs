@@ -1,0 +1,433 @@
+//! Training f (on D) and g (on E): minibatch Adam with colour-jitter augmentation, a 20 %
+//! validation split by trajectory (neighbouring frames of one trajectory never straddle the
+//! split), early stopping on the validation loss, and the validation errors per dimension that
+//! become the *Prior* uncertainty. Trained networks are cached next to the config that made
+//! them and reused when it is unchanged.
+//!
+//! Cache layout (`<cache>/nets/<scene>/<f|g>-<key>/`): `weights.safetensors` (the CNN),
+//! `predicted.safetensors` (the *Predicted* uncertainty network), `model.json` ([`ModelInfo`]).
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use candle_core::Tensor;
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+use crate::learn::dataset::{sha256_hex, Dataset};
+use crate::learn::net::{
+    heights_to_tensor, images_to_tensor, targets_to_tensor, AdamConfig, ConvImpl, Net, NetConfig, Trainer,
+};
+use crate::learn::uncertainty::{PredictedConfig, PredictedNet};
+
+/// Training settings.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TrainConfig {
+    /// Network shape and loss balance.
+    pub net: NetConfig,
+    /// Adam hyper-parameters.
+    pub adam: AdamConfig,
+    /// Minibatch size (the author: 32).
+    pub batch_size: usize,
+    /// Most epochs to train.
+    pub max_epochs: usize,
+    /// Stop after this many epochs without a better validation loss (early stopping).
+    pub patience: usize,
+    /// Fraction of trajectories held out for validation (the paper: 20 %).
+    pub val_fraction: f64,
+    /// Per-channel additive colour jitter, ± this in [0, 1] units (the author: 0.1).
+    pub jitter: f32,
+    /// The *Predicted* uncertainty network.
+    pub predicted: PredictedConfig,
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            net: NetConfig::default(),
+            adam: AdamConfig::default(),
+            batch_size: 32,
+            max_epochs: 30,
+            patience: 5,
+            val_fraction: 0.2,
+            jitter: 0.1,
+            predicted: PredictedConfig::default(),
+        }
+    }
+}
+
+impl TrainConfig {
+    /// Checks the values.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        if self.batch_size == 0 || self.max_epochs == 0 {
+            return Err("train.batch_size and train.max_epochs must be >= 1".into());
+        }
+        if !(self.val_fraction > 0.0 && self.val_fraction < 1.0) {
+            return Err(format!("train.val_fraction must be in (0, 1) (got {})", self.val_fraction));
+        }
+        if !(self.adam.lr > 0.0 && self.adam.lr.is_finite()) {
+            return Err(format!("train.adam.lr must be > 0 (got {})", self.adam.lr));
+        }
+        if !(0.0..1.0).contains(&self.net.dropout) {
+            return Err(format!("train.net.dropout must be in [0, 1) (got {})", self.net.dropout));
+        }
+        Ok(())
+    }
+}
+
+/// Validation errors of a trained network, per dimension.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ValErrors {
+    /// RMS error of x, m (the *Prior* σx).
+    pub rms_x: f64,
+    /// RMS error of y, m (σy).
+    pub rms_y: f64,
+    /// RMS error of yaw, rad (σθ).
+    pub rms_yaw: f64,
+    /// Mean absolute error of x, m.
+    pub mae_x: f64,
+    /// Mean absolute error of y, m.
+    pub mae_y: f64,
+    /// Mean absolute error of yaw, rad.
+    pub mae_yaw: f64,
+    /// Mean horizontal position error, m.
+    pub mean_pos: f64,
+    /// Standard deviation of the validation labels' x and y (pooled), m: the scale to judge
+    /// the position error against.
+    pub label_std_pos: f64,
+    /// Validation samples.
+    pub n: usize,
+    /// RMS error (x m, y m, yaw rad) over the validation samples within 10 cm above the
+    /// bottleneck height, where the approach ends (all samples for E).
+    pub near_rms: [f64; 3],
+}
+
+/// What `model.json` holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ModelInfo {
+    /// Cache key (hash of the inputs).
+    pub key: String,
+    /// The scene and network ("f" or "g").
+    pub scene: String,
+    /// "f" or "g".
+    pub role: String,
+    /// The training configuration.
+    pub train: TrainConfig,
+    /// Key of the dataset it was trained on.
+    pub dataset_key: String,
+    /// Seed of initialisation, shuffling, dropout and jitter.
+    pub seed: u64,
+    /// Epochs run, and the epoch whose weights were kept.
+    pub epochs: usize,
+    /// Epoch of the best validation loss (weights kept from it).
+    pub best_epoch: usize,
+    /// Validation loss per epoch.
+    pub val_loss: Vec<f64>,
+    /// Training loss per epoch.
+    pub train_loss: Vec<f64>,
+    /// Validation errors per dimension.
+    pub val: ValErrors,
+    /// Training samples and validation samples.
+    pub split: (usize, usize),
+    /// Wall time of training, s.
+    pub wall_time_s: f64,
+    /// Training throughput, images per second.
+    pub images_per_s: f64,
+}
+
+/// A trained network with its uncertainty models.
+pub struct Trained {
+    /// The CNN.
+    pub net: Net,
+    /// The *Predicted* uncertainty network.
+    pub predicted: PredictedNet,
+    /// Metadata (validation errors = *Prior* σ).
+    pub info: ModelInfo,
+}
+
+/// Splits trajectories into train/validation index sets (seeded).
+pub fn split(ds: &Dataset, val_fraction: f64, seed: u64) -> (Vec<usize>, Vec<usize>) {
+    let ntraj = ds.samples.iter().map(|s| s.trajectory as usize).max().map_or(0, |m| m + 1);
+    let mut ids: Vec<usize> = (0..ntraj).collect();
+    ids.shuffle(&mut ChaCha8Rng::seed_from_u64(seed ^ 0x5917));
+    let nval = ((ntraj as f64 * val_fraction).round() as usize).clamp(1, ntraj.saturating_sub(1).max(1));
+    let val: std::collections::HashSet<usize> = ids[..nval].iter().copied().collect();
+    let (mut tr, mut va) = (Vec::new(), Vec::new());
+    for (i, s) in ds.samples.iter().enumerate() {
+        if val.contains(&(s.trajectory as usize)) {
+            va.push(i);
+        } else {
+            tr.push(i);
+        }
+    }
+    if tr.is_empty() {
+        // A single trajectory: fall back to a frame split (every fifth frame validates).
+        tr = (0..ds.len()).filter(|i| i % 5 != 0).collect();
+        va = (0..ds.len()).filter(|i| i % 5 == 0).collect();
+    }
+    (tr, va)
+}
+
+/// Tensors of a batch: images, heights (tcp z above the table, m), targets (x, y, sin, cos).
+pub fn batch(ds: &Dataset, idx: &[usize], jitter: Option<(f32, &mut ChaCha8Rng)>) -> Result<(Tensor, Tensor, Tensor)> {
+    let imgs: Vec<&[u8]> = idx.iter().map(|&i| ds.image(i)).collect();
+    let x = images_to_tensor(&imgs, jitter)?;
+    let h = heights_to_tensor(&idx.iter().map(|&i| ds.samples[i].tcp[2] as f32).collect::<Vec<_>>())?;
+    let t: Vec<[f32; 4]> = idx
+        .iter()
+        .map(|&i| {
+            let s = &ds.samples[i];
+            [s.x as f32, s.y as f32, s.yaw.sin() as f32, s.yaw.cos() as f32]
+        })
+        .collect();
+    Ok((x, h, targets_to_tensor(&t)?))
+}
+
+/// Predictions (x, y, yaw) of `net` for samples `idx`, in batches.
+pub fn predict_indices(net: &Net, ds: &Dataset, idx: &[usize]) -> Result<Vec<[f64; 3]>> {
+    let mut out = Vec::with_capacity(idx.len());
+    for chunk in idx.chunks(256) {
+        let (x, h, _) = batch(ds, chunk, None)?;
+        let p = net.predict(&x, if net.config().height_input { Some(&h) } else { None })?;
+        for row in p.to_vec2::<f32>()? {
+            out.push([row[0] as f64, row[1] as f64, (row[2] as f64).atan2(row[3] as f64)]);
+        }
+    }
+    Ok(out)
+}
+
+fn wrap(a: f64) -> f64 {
+    crate::sim::pose::wrap_angle(a)
+}
+
+/// Validation errors of predictions against labels.
+pub fn val_errors(ds: &Dataset, idx: &[usize], pred: &[[f64; 3]]) -> ValErrors {
+    let n = idx.len().max(1) as f64;
+    let (mut sx, mut sy, mut st, mut ax, mut ay, mut at, mut pos) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let (mut mx, mut my) = (0.0, 0.0);
+    for (&i, p) in idx.iter().zip(pred) {
+        let s = &ds.samples[i];
+        let (ex, ey, et) = (p[0] - s.x, p[1] - s.y, wrap(p[2] - s.yaw));
+        sx += ex * ex;
+        sy += ey * ey;
+        st += et * et;
+        ax += ex.abs();
+        ay += ey.abs();
+        at += et.abs();
+        pos += (ex * ex + ey * ey).sqrt();
+        mx += s.x;
+        my += s.y;
+    }
+    mx /= n;
+    my /= n;
+    let near: Vec<(usize, &[f64; 3])> = idx.iter().copied().zip(pred).filter(|(i, _)| ds.samples[*i].dz < 0.1).collect();
+    let nn = near.len().max(1) as f64;
+    let near_rms = [
+        (near.iter().map(|(i, p)| (p[0] - ds.samples[*i].x).powi(2)).sum::<f64>() / nn).sqrt(),
+        (near.iter().map(|(i, p)| (p[1] - ds.samples[*i].y).powi(2)).sum::<f64>() / nn).sqrt(),
+        (near.iter().map(|(i, p)| wrap(p[2] - ds.samples[*i].yaw).powi(2)).sum::<f64>() / nn).sqrt(),
+    ];
+    let var = idx.iter().map(|&i| (ds.samples[i].x - mx).powi(2) + (ds.samples[i].y - my).powi(2)).sum::<f64>() / (2.0 * n);
+    ValErrors {
+        rms_x: (sx / n).sqrt(),
+        rms_y: (sy / n).sqrt(),
+        rms_yaw: (st / n).sqrt(),
+        mae_x: ax / n,
+        mae_y: ay / n,
+        mae_yaw: at / n,
+        mean_pos: pos / n,
+        label_std_pos: var.sqrt(),
+        n: idx.len(),
+        near_rms,
+    }
+}
+
+/// Progress callback: (epoch, epochs max, train loss, val loss).
+pub type EpochProgress<'a> = &'a (dyn Fn(usize, usize, f64, f64) + Sync);
+
+/// Trains a network on `ds` ("f" on D, "g" on E) from scratch.
+pub fn train(ds: &Dataset, cfg: &TrainConfig, seed: u64, scene: &str, role: &str, progress: EpochProgress) -> Result<Trained> {
+    cfg.validate().map_err(|m| Error::Config { source_name: "train".into(), message: m })?;
+    if ds.len() < 2 {
+        return Err(Error::Invalid(format!("dataset for {scene} has {} samples; need at least 2", ds.len())));
+    }
+    let t0 = Instant::now();
+    let (tr, va) = split(ds, cfg.val_fraction, seed);
+    let net = Net::new(cfg.net.clone(), ConvImpl::Fast, seed)?;
+    let mut trainer = Trainer::new(net, cfg.adam, seed ^ 0xD0);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5A);
+    let use_h = cfg.net.height_input;
+    // Validation tensors once.
+    let val_batches: Vec<(Tensor, Tensor, Tensor)> =
+        va.chunks(256).map(|c| batch(ds, c, None)).collect::<Result<_>>()?;
+    let eval = |t: &Trainer| -> Result<f64> {
+        let mut s = 0.0;
+        for (x, h, y) in &val_batches {
+            s += t.eval_loss(x, if use_h { Some(h) } else { None }, y)? as f64 * x.dim(0)? as f64;
+        }
+        Ok(s / va.len().max(1) as f64)
+    };
+    let mut best = (f64::INFINITY, 0usize, snapshot(trainer.net())?);
+    let (mut train_hist, mut val_hist) = (Vec::new(), Vec::new());
+    let mut order = tr.clone();
+    let mut images = 0usize;
+    let train_start = Instant::now();
+    for epoch in 1..=cfg.max_epochs {
+        order.shuffle(&mut rng);
+        let (mut sum, mut cnt) = (0.0, 0usize);
+        for chunk in order.chunks(cfg.batch_size) {
+            let (x, h, y) = batch(ds, chunk, Some((cfg.jitter, &mut rng)))?;
+            let l = trainer.train_step(&x, if use_h { Some(&h) } else { None }, &y)?;
+            if !l.is_finite() {
+                return Err(Error::Invalid(format!("training {role} for {scene} diverged (loss {l}) at epoch {epoch}; lower train.adam.lr")));
+            }
+            sum += l as f64 * chunk.len() as f64;
+            cnt += chunk.len();
+            images += chunk.len();
+        }
+        let vl = eval(&trainer)?;
+        train_hist.push(sum / cnt.max(1) as f64);
+        val_hist.push(vl);
+        progress(epoch, cfg.max_epochs, sum / cnt.max(1) as f64, vl);
+        if vl < best.0 {
+            best = (vl, epoch, snapshot(trainer.net())?);
+        } else if epoch - best.1 >= cfg.patience {
+            break;
+        }
+    }
+    let train_secs = train_start.elapsed().as_secs_f64();
+    let mut net = trainer.into_net();
+    restore(&net, &best.2)?;
+    net.set_conv_impl(ConvImpl::Fast);
+    let pred = predict_indices(&net, ds, &va)?;
+    let val = val_errors(ds, &va, &pred);
+    // The Predicted uncertainty: a small network from predicted pose to its error, trained on
+    // the validation split (paper §III-D).
+    let feats: Vec<[f64; 3]> = pred.clone();
+    let errs: Vec<[f64; 3]> = va
+        .iter()
+        .zip(&pred)
+        .map(|(&i, p)| {
+            let s = &ds.samples[i];
+            [(p[0] - s.x).abs(), (p[1] - s.y).abs(), wrap(p[2] - s.yaw).abs()]
+        })
+        .collect();
+    let predicted = PredictedNet::train(&feats, &errs, &cfg.predicted, seed ^ 0x9E)?;
+    let info = ModelInfo {
+        key: String::new(),
+        scene: scene.to_string(),
+        role: role.to_string(),
+        train: cfg.clone(),
+        dataset_key: ds.meta.key.clone(),
+        seed,
+        epochs: val_hist.len(),
+        best_epoch: best.1,
+        val_loss: val_hist,
+        train_loss: train_hist,
+        val,
+        split: (tr.len(), va.len()),
+        wall_time_s: t0.elapsed().as_secs_f64(),
+        images_per_s: images as f64 / train_secs.max(1e-9),
+    };
+    Ok(Trained { net, predicted, info })
+}
+
+fn snapshot(net: &Net) -> Result<Vec<Tensor>> {
+    net.vars().iter().map(|(_, v)| Ok(v.as_tensor().copy()?)).collect()
+}
+
+fn restore(net: &Net, saved: &[Tensor]) -> Result<()> {
+    for ((_, v), t) in net.vars().iter().zip(saved) {
+        v.set(t)?;
+    }
+    Ok(())
+}
+
+/// The cache key of a network: its dataset, training configuration, role and seed.
+pub fn model_key(dataset_key: &str, cfg: &TrainConfig, role: &str, seed: u64) -> String {
+    let v = serde_json::json!({ "dataset": dataset_key, "train": cfg, "role": role, "seed": seed, "version": 1 });
+    sha256_hex(v.to_string().as_bytes())[..16].to_string()
+}
+
+/// The directory of a cached network.
+pub fn model_dir(cache: &Path, scene: &str, role: &str, key: &str) -> PathBuf {
+    cache.join("nets").join(scene).join(format!("{role}-{key}"))
+}
+
+impl Trained {
+    /// Writes the network atomically into `dir`.
+    pub fn save(&self, dir: &Path) -> Result<()> {
+        let parent = dir.parent().ok_or_else(|| Error::Invalid(format!("{} has no parent", dir.display())))?;
+        std::fs::create_dir_all(parent).map_err(Error::io("creating", parent))?;
+        let tmp = parent.join(format!(".{}.tmp-{}", dir.file_name().and_then(|s| s.to_str()).unwrap_or("net"), std::process::id()));
+        if tmp.exists() {
+            std::fs::remove_dir_all(&tmp).map_err(Error::io("removing", &tmp))?;
+        }
+        std::fs::create_dir_all(&tmp).map_err(Error::io("creating", &tmp))?;
+        self.net.save(tmp.join("weights.safetensors"))?;
+        self.predicted.save(&tmp.join("predicted.safetensors"))?;
+        let meta = serde_json::to_vec_pretty(&self.info).map_err(|e| Error::Invalid(e.to_string()))?;
+        std::fs::write(tmp.join("model.json"), meta).map_err(Error::io("writing", tmp.join("model.json")))?;
+        if dir.exists() {
+            std::fs::remove_dir_all(dir).map_err(Error::io("removing", dir))?;
+        }
+        std::fs::rename(&tmp, dir).map_err(Error::io("renaming into", dir))
+    }
+
+    /// Loads a network saved by [`Trained::save`]; errors (for a rebuild) if anything is missing,
+    /// unreadable or made by another key.
+    pub fn load(dir: &Path, key: &str) -> std::result::Result<Trained, String> {
+        let text = std::fs::read(dir.join("model.json")).map_err(|e| format!("model.json: {e}"))?;
+        let info: ModelInfo = serde_json::from_slice(&text).map_err(|e| format!("model.json: {e}"))?;
+        if info.key != key {
+            return Err(format!("made by another configuration (key {} ≠ {key})", info.key));
+        }
+        let mut net = Net::new(info.train.net.clone(), ConvImpl::Fast, 0).map_err(|e| e.to_string())?;
+        net.load(dir.join("weights.safetensors")).map_err(|e| format!("weights.safetensors: {e}"))?;
+        let predicted = PredictedNet::load(&dir.join("predicted.safetensors"), &info.train.predicted)
+            .map_err(|e| format!("predicted.safetensors: {e}"))?;
+        Ok(Trained { net, predicted, info })
+    }
+}
+
+/// What [`load_or_train`] did.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum TrainOutcome {
+    /// Reused from the cache.
+    Reused,
+    /// Trained (none cached).
+    Trained,
+    /// A cached copy was stale or damaged (the reason); trained anew.
+    Retrained(String),
+}
+
+/// Returns the cached network for this dataset and configuration, or trains and caches it.
+pub fn load_or_train(
+    ds: &Dataset,
+    cfg: &TrainConfig,
+    seed: u64,
+    scene: &str,
+    role: &str,
+    cache: &Path,
+    progress: EpochProgress,
+) -> Result<(Trained, TrainOutcome)> {
+    let key = model_key(&ds.meta.key, cfg, role, seed);
+    let dir = model_dir(cache, scene, role, &key);
+    let outcome = if dir.exists() {
+        match Trained::load(&dir, &key) {
+            Ok(t) => return Ok((t, TrainOutcome::Reused)),
+            Err(why) => TrainOutcome::Retrained(why),
+        }
+    } else {
+        TrainOutcome::Trained
+    };
+    crate::learn::dataset::ensure_writable(cache)?;
+    let mut t = train(ds, cfg, seed, scene, role, progress)?;
+    t.info.key = key;
+    t.save(&dir)?;
+    Ok((t, outcome))
+}
