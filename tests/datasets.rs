@@ -2,7 +2,7 @@
 //! reused, rebuilt on a config change, and rebuilt when a file is damaged.
 
 use c2f::config::Config;
-use c2f::learn::collect::{collect, dataset_inputs, load_or_collect, CacheOutcome, Setup};
+use c2f::learn::collect::{collect, dataset_inputs, load_or_collect, CacheOutcome, Scene, Setup};
 use c2f::learn::dataset::Kind;
 use c2f::sim::pose::{vertical, vertical_part, Pose};
 use c2f::sim::World;
@@ -15,12 +15,8 @@ impl Setup for Marker {
     fn name(&self) -> String {
         "arm-marker".into()
     }
-    fn new_world(&self, cfg: &Config) -> c2f::Result<World> {
-        World::load("arm", cfg)
-    }
-    fn reset(&self, world: &mut World) -> c2f::Result<()> {
-        world.reset();
-        Ok(())
+    fn new_scene(&self, cfg: &Config) -> c2f::Result<Box<dyn Scene>> {
+        Ok(Box::new(World::load("arm", cfg)?))
     }
     fn bottleneck(&self) -> Pose {
         vertical(0.61, 0.01, 0.10, 0.3)

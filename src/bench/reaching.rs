@@ -333,7 +333,7 @@ fn run_episode(
     world: &mut World,
     cam: &mut Camera,
 ) -> Result<Episode> {
-    setup.reset(world)?;
+    world.reset();
     reach::set_object_pose(world, pose[0], pose[1], pose[2])?;
     let truth = reach::object_pose(world)? * b_obj;
     let ts = &cfg.task_space;

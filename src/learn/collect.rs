@@ -94,15 +94,35 @@ impl CollectConfig {
     }
 }
 
+/// A live scene: a world plus whatever the scene must do on a reset (place the object, put a
+/// held tool in the hand).
+pub trait Scene: Send {
+    /// The world.
+    fn world(&mut self) -> &mut World;
+    /// Resets to the training state (object at its training pose) with the tcp teleported to
+    /// `tcp` (and any held tool in the hand).
+    fn reset_at(&mut self, tcp: &Pose) -> Result<()>;
+}
+
+/// A plain world (a reaching object): reset, then teleport.
+impl Scene for World {
+    fn world(&mut self) -> &mut World {
+        self
+    }
+    fn reset_at(&mut self, tcp: &Pose) -> Result<()> {
+        self.reset();
+        self.teleport(tcp)?;
+        Ok(())
+    }
+}
+
 /// What data collection needs to know about a scene: how to build it with the object at its
 /// training pose, and where the bottleneck is.
 pub trait Setup: Sync {
     /// Name used for cache directories and messages.
     fn name(&self) -> String;
-    /// A fresh world with the object at its training pose.
-    fn new_world(&self, cfg: &Config) -> Result<World>;
-    /// Resets `world` to the training state (object at its training pose, arm at home).
-    fn reset(&self, world: &mut World) -> Result<()>;
+    /// A fresh scene with the object at its training pose.
+    fn new_scene(&self, cfg: &Config) -> Result<Box<dyn Scene>>;
     /// The bottleneck T_RB at the training pose (vertical).
     fn bottleneck(&self) -> Pose;
     /// A fingerprint of everything about the scene that changes its images (file contents,
@@ -192,17 +212,17 @@ pub fn label(tcp: &Pose, bottleneck: &Pose, trajectory: usize) -> Sample {
 
 fn run_trajectory(
     setup: &dyn Setup,
-    world: &mut World,
+    scene: &mut dyn Scene,
     cam: &mut Camera,
     cfg: &Config,
     kind: Kind,
     seed: u64,
     index: usize,
 ) -> Result<Trajectory> {
-    setup.reset(world)?;
     let bottleneck = setup.bottleneck();
     let (start, target) = trajectory_poses(cfg, &bottleneck, kind, seed, index);
-    world.teleport(&start)?;
+    scene.reset_at(&start)?;
+    let world = scene.world();
     world.settle();
     let n = cam.size().0 * cam.size().1 * 3;
     let mut out = Trajectory { samples: Vec::new(), images: Vec::new() };
@@ -251,14 +271,15 @@ pub fn collect(
     let results: Vec<Result<Trajectory>> = (0..trajectories)
         .into_par_iter()
         .map_init(
-            || -> Result<(World, Camera)> {
-                let w = setup.new_world(cfg)?;
+            || -> Result<(Box<dyn Scene>, Camera)> {
+                let mut s = setup.new_scene(cfg)?;
+                let w = s.world();
                 let c = Camera::wrist(w.model(), &w.arm, size)?;
-                Ok((w, c))
+                Ok((s, c))
             },
             |state, i| {
-                let (w, c) = state.as_mut().map_err(|e| Error::Invalid(format!("setting up {}: {e}", setup.name())))?;
-                let r = run_trajectory(setup, w, c, cfg, kind, seed, i);
+                let (s, c) = state.as_mut().map_err(|e| Error::Invalid(format!("setting up {}: {e}", setup.name())))?;
+                let r = run_trajectory(setup, s.as_mut(), c, cfg, kind, seed, i);
                 progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
                 r
             },

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use crate::config::Config;
 use crate::error::Result;
-use crate::learn::collect::Setup;
+use crate::learn::collect::{Scene, Setup};
 use crate::learn::dataset::sha256_hex;
 use crate::sim::pose::Pose;
 use crate::sim::World;
@@ -54,18 +54,19 @@ impl ReachSetup {
     pub fn object(&self) -> &ReachObject {
         &self.obj
     }
+
+    /// A fresh world of the object at its training pose.
+    pub fn new_world(&self, cfg: &Config) -> Result<World> {
+        self.obj.load(cfg)
+    }
 }
 
 impl Setup for ReachSetup {
     fn name(&self) -> String {
         self.obj.name().to_string()
     }
-    fn new_world(&self, cfg: &Config) -> Result<World> {
-        self.obj.load(cfg)
-    }
-    fn reset(&self, world: &mut World) -> Result<()> {
-        world.reset();
-        Ok(())
+    fn new_scene(&self, cfg: &Config) -> Result<Box<dyn Scene>> {
+        Ok(Box::new(self.obj.load(cfg)?))
     }
     fn bottleneck(&self) -> Pose {
         self.bottleneck

@@ -37,6 +37,9 @@ pub struct TrainConfig {
     pub max_epochs: usize,
     /// Stop after this many epochs without a better validation loss (early stopping).
     pub patience: usize,
+    /// Halve the learning rate after this many epochs without a better validation loss
+    /// (0 = never).
+    pub lr_patience: usize,
     /// Fraction of trajectories held out for validation (the paper: 20 %).
     pub val_fraction: f64,
     /// Per-channel additive colour jitter, ± this in [0, 1] units (the author: 0.1).
@@ -52,7 +55,8 @@ impl Default for TrainConfig {
             adam: AdamConfig::default(),
             batch_size: 32,
             max_epochs: 30,
-            patience: 5,
+            patience: 6,
+            lr_patience: 2,
             val_fraction: 0.2,
             jitter: 0.1,
             predicted: PredictedConfig::default(),
@@ -276,6 +280,8 @@ pub fn train(ds: &Dataset, cfg: &TrainConfig, seed: u64, scene: &str, role: &str
     let mut order = tr.clone();
     let mut images = 0usize;
     let train_start = Instant::now();
+    let mut lr = cfg.adam.lr;
+    let mut since_lr = 0usize;
     for epoch in 1..=cfg.max_epochs {
         order.shuffle(&mut rng);
         let (mut sum, mut cnt) = (0.0, 0usize);
@@ -295,8 +301,16 @@ pub fn train(ds: &Dataset, cfg: &TrainConfig, seed: u64, scene: &str, role: &str
         progress(epoch, cfg.max_epochs, sum / cnt.max(1) as f64, vl);
         if vl < best.0 {
             best = (vl, epoch, snapshot(trainer.net())?);
+            since_lr = 0;
         } else if epoch - best.1 >= cfg.patience {
             break;
+        } else {
+            since_lr += 1;
+            if cfg.lr_patience > 0 && since_lr >= cfg.lr_patience {
+                lr *= 0.5;
+                trainer.adam_mut().set_lr(lr);
+                since_lr = 0;
+            }
         }
     }
     let train_secs = train_start.elapsed().as_secs_f64();

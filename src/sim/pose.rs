@@ -87,7 +87,7 @@ mod tests {
         let (x, y, yaw) = planar_in(&e, &b);
         // Rebuild b from e and the planar numbers plus the height difference.
         let rel = Isometry3::from_parts(
-            Translation3::new(x, y, (e.translation.z - b.translation.z)),
+            Translation3::new(x, y, e.translation.z - b.translation.z),
             UnitQuaternion::from_axis_angle(&Vector3::z_axis(), yaw),
         );
         let back = e * rel;
