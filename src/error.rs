@@ -17,6 +17,14 @@ pub enum Error {
         /// Every registered name.
         available: Vec<String>,
     },
+    /// An imitation task name that is not registered.
+    #[error("unknown task '{name}'; available: {}", available.join(", "))]
+    UnknownTask {
+        /// The name asked for.
+        name: String,
+        /// Every registered task name.
+        available: Vec<String>,
+    },
     /// MuJoCo refused a model file.
     #[error("MuJoCo could not load {}: {message}", path.display())]
     ModelLoad {
@@ -49,6 +57,14 @@ pub enum Error {
         /// The file (or "defaults").
         source_name: String,
         /// What is wrong, naming the key (and line, where known).
+        message: String,
+    },
+    /// A demonstration file is malformed (missing field, non-finite number, wrong rate, ...).
+    #[error("demo file {source_name}: {message}")]
+    Demo {
+        /// The file.
+        source_name: String,
+        /// What is wrong, naming the field.
         message: String,
     },
     /// Bad user input (arguments, files) that is not configuration.

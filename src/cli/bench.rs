@@ -126,3 +126,109 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs) -> anyhow::Result<()> {
     println!("wrote {}/reaching.{{md,csv,tex,json}}", opts.out.display());
     Ok(())
 }
+
+/// Options of `bench imitation`.
+#[derive(Debug, clap::Args)]
+pub struct ImitationArgs {
+    /// Comma-separated tasks (default: all eight).
+    #[arg(long, value_delimiter = ',')]
+    pub tasks: Option<Vec<String>>,
+    /// Object poses per task (the paper: 20).
+    #[arg(long, default_value_t = 20)]
+    pub poses: usize,
+    /// Trajectories in each of D and E (the paper: 50).
+    #[arg(long)]
+    pub trajectories: Option<usize>,
+    /// Seed of everything random in the run.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Smoke-run preset: 8 trajectories, 4 epochs, 3 poses.
+    #[arg(long)]
+    pub quick: bool,
+    /// Output directory of imitation.{md,csv,tex,json,png}.
+    #[arg(long, default_value = "results")]
+    pub out: PathBuf,
+    /// Write a PNG strip per episode (third-person and wrist views at the key moments) here.
+    #[arg(long)]
+    pub record: Option<PathBuf>,
+    /// Directory of the demo files (default: assets/demos).
+    #[arg(long)]
+    pub demos: Option<PathBuf>,
+    /// Cache directory (default: $C2F_CACHE or ./cache).
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
+}
+
+/// `c2f bench imitation`.
+pub fn imitation(mut cfg: Config, a: &ImitationArgs) -> anyhow::Result<()> {
+    use crate::bench::imitation::{self, ImitationOptions};
+    let mut poses = a.poses;
+    if a.quick {
+        super::learn::quick(&mut cfg);
+        poses = poses.min(3);
+    }
+    if let Some(n) = a.trajectories {
+        anyhow::ensure!(n > 0, "--trajectories must be at least 1 (got 0)");
+        cfg.collect.trajectories_d = n;
+        cfg.collect.trajectories_e = n;
+    }
+    let opts = ImitationOptions {
+        tasks: a.tasks.clone().unwrap_or_else(crate::tasks::names),
+        poses,
+        seed: a.seed,
+        methods: vec![],
+        out: a.out.clone(),
+        cache: a.cache.clone().unwrap_or_else(crate::learn::dataset::default_cache_dir),
+        demos: a.demos.clone().unwrap_or_else(super::tasks::default_demo_dir),
+        record: a.record.clone(),
+    };
+    let mp = MultiProgress::new();
+    let stage = mp.add(ProgressBar::new_spinner());
+    let work = mp.add(ProgressBar::new(0));
+    work.set_style(style());
+    let ntraj = cfg.collect.trajectories_d.max(cfg.collect.trajectories_e) as u64;
+    let hooks = imitation::Hooks {
+        stage: &|s: &str| {
+            stage.set_message(s.to_string());
+            stage.tick();
+            work.set_position(0);
+        },
+        episode: &|d, n| {
+            work.set_length(n as u64);
+            work.set_message("episodes");
+            work.set_position(d as u64);
+        },
+        collect: &|k| {
+            work.set_length(ntraj);
+            work.set_message("trajectories");
+            work.set_position(k as u64);
+        },
+        epoch: &|e, m, tl, vl| {
+            work.set_length(m as u64);
+            work.set_message(format!("epochs (loss {tl:.3}/{vl:.3})"));
+            work.set_position(e as u64);
+        },
+    };
+    let r = imitation::run(&cfg, &opts, &hooks)?;
+    stage.finish_and_clear();
+    work.finish_and_clear();
+    print!("{:30}", "method");
+    for t in &r.tasks {
+        print!(" {:>11}", t);
+    }
+    println!(" {:>6}", "avg");
+    for m in &r.methods {
+        print!("{:30}", m.name);
+        for t in &r.tasks {
+            print!(" {:>11.0}", m.success_pct[t]);
+        }
+        println!(" {:>6.1}", m.average);
+    }
+    for f in &r.findings {
+        println!("{}: {} — {}", if f.holds { "holds" } else { "does not hold" }, f.claim, f.evidence);
+    }
+    let st: Vec<String> = r.provenance.stages.iter().map(|(s, t)| format!("{s} {t:.1} s")).collect();
+    println!("stages: {}; total {:.1} s; {} episodes resumed from the cache", st.join(", "), r.provenance.wall_time_s, r.resumed);
+    println!("wrote {}/imitation.{{md,csv,tex,json,png}}", opts.out.display());
+    Ok(())
+}

@@ -11,6 +11,7 @@ use crate::config::Config;
 mod bench;
 mod learn;
 mod robot;
+mod tasks;
 
 /// Coarse-to-fine imitation learning (Johns, ICRA 2021) reproduced in MuJoCo.
 #[derive(Debug, Parser)]
@@ -49,6 +50,46 @@ pub enum Command {
     },
     /// Print the effective configuration as YAML.
     Config,
+    /// Run each task's scripted demonstrator at the training pose and write its demo file.
+    RecordDemo {
+        /// Comma-separated task names, or `all`.
+        #[arg(long, default_value = "all")]
+        tasks: String,
+        /// Output directory (default: assets/demos).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// The first axiom: replay each task's demo from the true bottleneck on seeded object poses;
+    /// prints `TASK: k/n` and fails if any task has fewer than 19 of 20 (n − n/20) successes.
+    Oracle {
+        /// Comma-separated task names, or `all`.
+        #[arg(long, default_value = "all")]
+        tasks: String,
+        /// Object poses per task.
+        #[arg(long, default_value_t = 20)]
+        poses: usize,
+        /// Seed of the object poses.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Directory of the demo files (default: assets/demos).
+        #[arg(long)]
+        demos: Option<PathBuf>,
+        /// Print every episode's outcome and the time per episode.
+        #[arg(long, short)]
+        verbose: bool,
+    },
+    /// Regenerate results/tasks.md and results/tasks/*.png (images, oracle and null checks).
+    TasksReport {
+        /// Output directory.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// Object poses per task.
+        #[arg(long, default_value_t = 20)]
+        poses: usize,
+        /// Seed of the object poses.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// Regenerate one of the paper's tables in simulation.
     #[command(subcommand)]
     Bench(BenchCommand),
@@ -81,6 +122,8 @@ pub enum Command {
 pub enum BenchCommand {
     /// Table I: the eleven bottleneck estimators on the seven reaching objects.
     Reaching(bench::ReachingArgs),
+    /// Table II: the full method on the eight tasks (the project's main job).
+    Imitation(bench::ImitationArgs),
 }
 
 /// Options shared by the learning commands.
@@ -145,9 +188,16 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
+        Command::Render { out, scene } if crate::tasks::find(&scene).is_ok() => tasks::render_task(&cfg, &scene, &out),
         Command::Render { out, scene } => robot::render(&cfg, &scene, &out),
         Command::CheckRobot { poses, seed } => robot::check(&cfg, poses, seed),
+        Command::RecordDemo { tasks, out } => tasks::record_demo(&cfg, &tasks, out.as_deref()),
+        Command::Oracle { tasks, poses, seed, demos, verbose } => {
+            tasks::oracle(&cfg, &tasks::OracleArgs { tasks, poses, seed, demos, verbose, min_success: None })
+        }
+        Command::TasksReport { out, poses, seed } => tasks::report(&cfg, &out, poses, seed),
         Command::Bench(BenchCommand::Reaching(args)) => bench::reaching(cfg, &args),
+        Command::Bench(BenchCommand::Imitation(args)) => bench::imitation(cfg, &args),
         Command::Collect { scene, kind, common } => {
             let mut cfg = cfg;
             let cache = common.apply(&mut cfg)?;

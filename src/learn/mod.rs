@@ -6,5 +6,6 @@ pub mod conv;
 pub mod dataset;
 pub mod net;
 pub mod setups;
+pub mod task_setup;
 pub mod train;
 pub mod uncertainty;
