@@ -261,7 +261,7 @@ pub fn report(cfg: &Config, out: &Path, poses: usize, seed: u64) -> anyhow::Resu
          bottleneck (must fail for the high-precision tasks). Start error e mm: success rate with the start e mm off the\n\
          true bottleneck in four horizontal directions (how much bottleneck error each task tolerates). Wall time per\n\
          oracle episode: wall clock over {threads} worker threads on this machine.\n\n\
-         | task | oracle | no-op | offset 2 cm | high precision | {sweep_head} | demo length | s / episode |\n| --- | --- | --- | --- | --- | {sweep_sep} --- | --- |\n{}\n\n\
+         | task | oracle | no-op | offset 2 cm | high precision | {sweep_head} | demo length | s / episode |\n| --- | --- | --- | --- | --- | {sweep_sep}--- | --- |\n{}\n\n\
          ## Tolerances and success checks\n\n| task | tolerances | success (judged on the final state) |\n| --- | --- | --- |\n{tol}\n\
          ## Images\n\n{images}",
         git_commit(),

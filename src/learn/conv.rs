@@ -6,7 +6,8 @@
 //! - [`conv_trunk`]: the network's whole conv stack (L × [conv 3×3 pad 1 + bias → ReLU →
 //!   max-pool 2×2]) as **one** op — what [`super::net::Net`] uses;
 //! - [`conv3x3_block`]: one such block (ReLU and pooling switchable), for other networks/tests;
-//! - [`max_pool2x2`]: a stand-alone 2×2 max-pool with an argmax backward.
+//! - [`max_pool2x2`]: a stand-alone 2×2 max-pool with an argmax backward;
+//! - [`linear`]: a fully connected layer fused with ReLU, with contiguous gradients.
 //!
 //! Layout: activations are **NHWC** f32 (`[n, h, w, c]`, channels innermost), so an im2col row
 //! is nine contiguous copies of `c` floats. Weights keep candle's layout `[c_out, c_in, 3, 3]`
@@ -116,6 +117,26 @@ fn alloc_f32(len: usize) -> Vec<f32> {
     v
 }
 
+/// `max(a, b)` as one compare-and-select (vectorises; `f32::max`'s NaN rules do not).
+#[inline(always)]
+fn fmax(a: f32, b: f32) -> f32 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// ReLU as one compare-and-select.
+#[inline(always)]
+fn relu0(v: f32) -> f32 {
+    if v > 0.0 {
+        v
+    } else {
+        0.0
+    }
+}
+
 /// Contiguous f32 view of a CPU tensor storage.
 fn cpu_slice<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> Result<&'a [f32]> {
     let data = s.as_slice::<f32>()?;
@@ -170,6 +191,29 @@ fn sgemm(
     rhs_rs: usize,
     rhs_cs: usize,
 ) {
+    let par = gemm::Parallelism::None;
+    sgemm_par(
+        m, n, k, dst, dst_rs, read, lhs, lhs_rs, lhs_cs, rhs, rhs_rs, rhs_cs, par,
+    );
+}
+
+/// [`sgemm`] with a choice of parallelism.
+#[allow(clippy::too_many_arguments)]
+fn sgemm_par(
+    m: usize,
+    n: usize,
+    k: usize,
+    dst: &mut [f32],
+    dst_rs: usize,
+    read: bool,
+    lhs: &[f32],
+    lhs_rs: usize,
+    lhs_cs: usize,
+    rhs: &[f32],
+    rhs_rs: usize,
+    rhs_cs: usize,
+    par: gemm::Parallelism,
+) {
     if m == 0 || n == 0 {
         return;
     }
@@ -214,9 +258,70 @@ fn sgemm(
             false,
             false,
             false,
-            gemm::Parallelism::None,
+            par,
         );
     }
+}
+
+/// Defines `fn $name(args)` that runs `$imp(args)` compiled for AVX-512 (x86-64-v4) or
+/// AVX2+FMA (v3) when the CPU has them, else for the baseline target. The crate is built for
+/// baseline x86-64 (SSE2), which would leave the element-wise kernels 4 lanes wide; `$imp`
+/// must be `#[inline(always)]` so that it is compiled inside each variant.
+macro_rules! multiversioned {
+    ($(#[$m:meta])* $vis:vis fn $name:ident = $imp:ident($($arg:ident: $t:ty),* $(,)?)) => {
+        $(#[$m])*
+        $vis fn $name($($arg: $t),*) {
+            #[cfg(target_arch = "x86_64")]
+            {
+                #[target_feature(enable = "avx512f,avx512bw,avx512vl,avx512dq,avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+                #[allow(clippy::too_many_arguments)]
+                fn v4($($arg: $t),*) {
+                    $imp($($arg),*)
+                }
+                #[target_feature(enable = "avx2,fma,bmi1,bmi2,lzcnt,popcnt")]
+                #[allow(clippy::too_many_arguments)]
+                fn v3($($arg: $t),*) {
+                    $imp($($arg),*)
+                }
+                if $crate::learn::conv::cpu_level() >= 4 {
+                    // SAFETY: the CPU has every feature `v4` is compiled for (checked above).
+                    return unsafe { v4($($arg),*) };
+                }
+                if $crate::learn::conv::cpu_level() >= 3 {
+                    // SAFETY: the CPU has every feature `v3` is compiled for (checked above).
+                    return unsafe { v3($($arg),*) };
+                }
+            }
+            $imp($($arg),*)
+        }
+    };
+}
+pub(crate) use multiversioned;
+
+/// x86-64 feature level of this CPU for [`multiversioned`] kernels: 4 (AVX-512), 3 (AVX2+FMA)
+/// or 1 (baseline); detected once.
+#[doc(hidden)]
+pub fn cpu_level() -> u8 {
+    static LEVEL: std::sync::OnceLock<u8> = std::sync::OnceLock::new();
+    *LEVEL.get_or_init(|| {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::is_x86_feature_detected as has;
+            let v3 = has!("avx2")
+                && has!("fma")
+                && has!("bmi1")
+                && has!("bmi2")
+                && has!("lzcnt")
+                && has!("popcnt");
+            if v3 && has!("avx512f") && has!("avx512bw") && has!("avx512vl") && has!("avx512dq") {
+                return 4;
+            }
+            if v3 {
+                return 3;
+            }
+        }
+        1
+    })
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -224,7 +329,8 @@ fn sgemm(
 
 /// Writes the im2col rows of `imgs` (NHWC, `h×w×cin` each) into `col`:
 /// `col[((i*h + y)*w + x)*9cin + (ky*3 + kx)*cin + ci] = x_i[y+ky-1, x+kx-1, ci]` (0 outside).
-fn im2col(imgs: &[f32], h: usize, w: usize, cin: usize, col: &mut [f32]) {
+#[inline(always)]
+fn im2col_impl(imgs: &[f32], h: usize, w: usize, cin: usize, col: &mut [f32]) {
     match cin {
         3 => im2col_c::<3>(imgs, h, w, cin, col),
         16 => im2col_c::<16>(imgs, h, w, cin, col),
@@ -275,7 +381,8 @@ fn im2col_c<const C: usize>(imgs: &[f32], h: usize, w: usize, cin: usize, col: &
 
 /// Inverse of [`im2col`] for gradients: `dx[y, x, :] = Σ_{ky,kx} dcol[row(y+1-ky, x+1-kx), tap]`,
 /// writing every element of `dx` once (the centre tap is always in range and initialises it).
-fn col2im(dcol: &[f32], h: usize, w: usize, cin: usize, dx: &mut [f32]) {
+#[inline(always)]
+fn col2im_impl(dcol: &[f32], h: usize, w: usize, cin: usize, dx: &mut [f32]) {
     match cin {
         3 => col2im_c::<3>(dcol, h, w, cin, dx),
         16 => col2im_c::<16>(dcol, h, w, cin, dx),
@@ -330,7 +437,8 @@ fn col2im_c<const C: usize>(dcol: &[f32], h: usize, w: usize, cin: usize, dx: &m
 /// `out[cell, c] = act(max over the 2×2 window of z[·, c] + bias[c])`, with the argmax (0..4,
 /// row-major in the window) in `arg` when given. `z` holds `count` images of `h×w×c`.
 #[allow(clippy::too_many_arguments)]
-fn bias_act_pool(
+#[inline(always)]
+fn bias_act_pool_impl(
     z: &[f32],
     count: usize,
     h: usize,
@@ -353,37 +461,76 @@ fn bias_act_pool(
                 let z11 = &z[r10 + c..r10 + 2 * c];
                 let cell = ((i * ph + py) * pw + px) * c;
                 let o = &mut out[cell..cell + c];
-                match arg.as_deref_mut() {
-                    Some(arg) => {
-                        let a = &mut arg[cell..cell + c];
-                        for j in 0..c {
-                            let mut m = z00[j];
-                            let mut idx = 0u8;
-                            if z01[j] > m {
-                                m = z01[j];
-                                idx = 1;
-                            }
-                            if z10[j] > m {
-                                m = z10[j];
-                                idx = 2;
-                            }
-                            if z11[j] > m {
-                                m = z11[j];
-                                idx = 3;
-                            }
-                            let v = m + bias[j];
-                            o[j] = if relu { v.max(0.0) } else { v };
-                            a[j] = idx;
-                        }
+                let mut a = arg.as_deref_mut().map(|a| &mut a[cell..cell + c]);
+                // blocks of LANES channels: constant trip counts, so each line is one vector op
+                let mut j = 0;
+                while j < c {
+                    let l = (c - j).min(LANES);
+                    let r = j..j + l;
+                    let zs = [
+                        &z00[r.clone()],
+                        &z01[r.clone()],
+                        &z10[r.clone()],
+                        &z11[r.clone()],
+                    ];
+                    let (o, b) = (&mut o[r.clone()], &bias[r.clone()]);
+                    let a = a.as_deref_mut().map(|a| &mut a[r]);
+                    if l == LANES {
+                        pool_lanes::<LANES>(zs, b, relu, o, a);
+                    } else {
+                        pool_lanes::<0>(zs, b, relu, o, a);
                     }
-                    None => {
-                        for j in 0..c {
-                            let m = z00[j].max(z01[j]).max(z10[j].max(z11[j]));
-                            let v = m + bias[j];
-                            o[j] = if relu { v.max(0.0) } else { v };
-                        }
-                    }
+                    j += l;
                 }
+            }
+        }
+    }
+}
+
+/// Vector width (f32 lanes) the element-wise kernels are blocked by.
+const LANES: usize = 16;
+
+/// One pooled cell for `N` channels (`N == 0`: as many as `o` has): max of the four window
+/// values `zs`, plus bias, activation, argmax into `a` when given.
+#[inline(always)]
+fn pool_lanes<const N: usize>(
+    zs: [&[f32]; 4],
+    bias: &[f32],
+    relu: bool,
+    o: &mut [f32],
+    a: Option<&mut [u8]>,
+) {
+    let n = if N > 0 { N } else { o.len() };
+    let (z00, z01, z10, z11) = (&zs[0][..n], &zs[1][..n], &zs[2][..n], &zs[3][..n]);
+    let (bias, o) = (&bias[..n], &mut o[..n]);
+    match a {
+        Some(a) => {
+            let a = &mut a[..n];
+            for j in 0..n {
+                let mut m = z00[j];
+                let mut idx = 0u8;
+                if z01[j] > m {
+                    m = z01[j];
+                    idx = 1;
+                }
+                if z10[j] > m {
+                    m = z10[j];
+                    idx = 2;
+                }
+                if z11[j] > m {
+                    m = z11[j];
+                    idx = 3;
+                }
+                let v = m + bias[j];
+                o[j] = if relu { relu0(v) } else { v };
+                a[j] = idx;
+            }
+        }
+        None => {
+            for j in 0..n {
+                let m = fmax(fmax(z00[j], z01[j]), fmax(z10[j], z11[j]));
+                let v = m + bias[j];
+                o[j] = if relu { relu0(v) } else { v };
             }
         }
     }
@@ -392,7 +539,8 @@ fn bias_act_pool(
 /// Spreads the pooled gradient `g` back to the 2×2 windows of `dz` (gradient at the argmax,
 /// 0 elsewhere), masked by `res > 0` when `relu`; adds the masked gradient into `db`.
 #[allow(clippy::too_many_arguments)]
-fn unpool_grad(
+#[inline(always)]
+fn unpool_grad_impl(
     g: &[f32],
     res: &[f32],
     arg: &[u8],
@@ -405,37 +553,115 @@ fn unpool_grad(
     db: &mut [f32],
 ) {
     let (ph, pw) = (h / 2, w / 2);
-    let mut gm = vec![0f32; c];
     for i in 0..count {
         for py in 0..ph {
             for px in 0..pw {
                 let cell = ((i * ph + py) * pw + px) * c;
-                let gc = &g[cell..cell + c];
-                let ac = &arg[cell..cell + c];
-                if relu {
-                    let rc = &res[cell..cell + c];
-                    for ((m, &gv), &rv) in gm.iter_mut().zip(gc).zip(rc) {
-                        *m = if rv > 0.0 { gv } else { 0.0 };
-                    }
-                } else {
-                    gm.copy_from_slice(gc);
-                }
-                for (b, &m) in db.iter_mut().zip(gm.iter()) {
-                    *b += m;
-                }
                 let r00 = ((i * h + 2 * py) * w + 2 * px) * c;
                 let r10 = r00 + w * c;
-                for (q, start) in [r00, r00 + c, r10, r10 + c].into_iter().enumerate() {
-                    let q = q as u8;
-                    let d = &mut dz[start..start + c];
-                    for ((dv, &m), &a) in d.iter_mut().zip(gm.iter()).zip(ac) {
-                        *dv = if a == q { m } else { 0.0 };
+                let mut j = 0;
+                while j < c {
+                    let l = (c - j).min(LANES);
+                    let cj = cell + j;
+                    // the window's four rows: [r00, r00 + c) … [r10 + c, r10 + 2c), channels j..j+l
+                    let (top, bottom) = dz.split_at_mut(r10);
+                    let (t0, t1) = top.split_at_mut(r00 + c);
+                    let (b0, b1) = bottom.split_at_mut(c);
+                    let ds = [
+                        &mut t0[r00 + j..r00 + j + l],
+                        &mut t1[j..j + l],
+                        &mut b0[j..j + l],
+                        &mut b1[j..j + l],
+                    ];
+                    let (gc, rc, ac) = (&g[cj..cj + l], &res[cj..cj + l], &arg[cj..cj + l]);
+                    let db = &mut db[j..j + l];
+                    if l == LANES {
+                        unpool_lanes::<LANES>(gc, rc, ac, relu, ds, db);
+                    } else {
+                        unpool_lanes::<0>(gc, rc, ac, relu, ds, db);
                     }
+                    j += l;
                 }
             }
         }
     }
 }
+
+/// One pooled cell for `N` channels (`N == 0`: as many as `g` has): the (ReLU-masked) gradient
+/// goes to the argmax position of the four window rows `ds`, 0 to the others, and into `db`.
+#[inline(always)]
+fn unpool_lanes<const N: usize>(
+    g: &[f32],
+    res: &[f32],
+    arg: &[u8],
+    relu: bool,
+    ds: [&mut [f32]; 4],
+    db: &mut [f32],
+) {
+    let n = if N > 0 { N } else { g.len() };
+    let (g, res, arg, db) = (&g[..n], &res[..n], &arg[..n], &mut db[..n]);
+    let mut gm = [0f32; LANES];
+    let gm = &mut gm[..n];
+    if relu {
+        for j in 0..n {
+            // branch-free select (`g` where the ReLU output is positive, else +0)
+            let keep = 0u32.wrapping_sub(u32::from(res[j] > 0.0));
+            gm[j] = f32::from_bits(g[j].to_bits() & keep);
+        }
+    } else {
+        gm.copy_from_slice(g);
+    }
+    for j in 0..n {
+        db[j] += gm[j];
+    }
+    for (q, d) in ds.into_iter().enumerate() {
+        let d = &mut d[..n];
+        let q = q as u8;
+        for j in 0..n {
+            d[j] = if arg[j] == q { gm[j] } else { 0.0 };
+        }
+    }
+}
+
+multiversioned!(
+    /// See [`im2col_impl`] (the doc above it): NHWC images → im2col rows.
+    fn im2col = im2col_impl(imgs: &[f32], h: usize, w: usize, cin: usize, col: &mut [f32])
+);
+multiversioned!(
+    /// See [`col2im_impl`]: im2col-row gradients → NHWC input gradient.
+    fn col2im = col2im_impl(dcol: &[f32], h: usize, w: usize, cin: usize, dx: &mut [f32])
+);
+multiversioned!(
+    /// See [`bias_act_pool_impl`]: bias, activation and 2×2 max-pool with argmax.
+    #[allow(clippy::too_many_arguments)]
+    fn bias_act_pool = bias_act_pool_impl(
+        z: &[f32],
+        count: usize,
+        h: usize,
+        w: usize,
+        c: usize,
+        bias: &[f32],
+        relu: bool,
+        out: &mut [f32],
+        arg: Option<&mut [u8]>,
+    )
+);
+multiversioned!(
+    /// See [`unpool_grad_impl`]: pooled gradient → pre-activation gradient, bias gradient.
+    #[allow(clippy::too_many_arguments)]
+    fn unpool_grad = unpool_grad_impl(
+        g: &[f32],
+        res: &[f32],
+        arg: &[u8],
+        count: usize,
+        h: usize,
+        w: usize,
+        c: usize,
+        relu: bool,
+        dz: &mut [f32],
+        db: &mut [f32],
+    )
+);
 
 // ---------------------------------------------------------------------------------------------
 // The fused conv block op
@@ -640,7 +866,7 @@ fn block_fwd_chunk(
                 for row in o.chunks_exact_mut(d.cout) {
                     for (v, b) in row.iter_mut().zip(bias) {
                         let s = *v + *b;
-                        *v = if opts.relu { s.max(0.0) } else { s };
+                        *v = if opts.relu { relu0(s) } else { s };
                     }
                 }
             }
@@ -1366,6 +1592,201 @@ impl CustomOp2 for TrunkOp {
             None => None,
         };
         Ok((dx, Some(Tensor::from_vec(dp, arg2.shape(), dev)?)))
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Fused fully connected layer
+
+/// Fully connected layer `y = x · wᵀ + b`, optionally fused with ReLU, with a direct-gemm
+/// backward (contiguous gradients; candle's `Linear` returns the weight gradient transposed,
+/// which candle then adds element by element through a strided path).
+///
+/// `x`: `[m, k]`; `weight`: `[n, k]` (candle_nn's layout); `bias`: `[n]`. Returns `[m, n]`.
+/// `grad`: build the autograd graph or not.
+pub fn linear(
+    x: &Tensor,
+    weight: &Tensor,
+    bias: &Tensor,
+    relu: bool,
+    grad: bool,
+) -> Result<Tensor> {
+    let (m, k) = x.dims2()?;
+    let (n, wk) = weight.dims2()?;
+    if wk != k || bias.dims1()? != n {
+        bail!(
+            "linear: weight {:?} / bias {:?} do not fit input {:?}",
+            weight.dims(),
+            bias.dims(),
+            x.dims()
+        );
+    }
+    for (t, name) in [(x, "input"), (weight, "weight"), (bias, "bias")] {
+        if t.dtype() != DType::F32 {
+            bail!("linear: {name} must be f32, is {:?}", t.dtype());
+        }
+    }
+    let op = LinearOp { m, n, k, relu };
+    let (x, w, b) = (x.contiguous()?, weight.contiguous()?, bias.contiguous()?);
+    if grad {
+        x.apply_op3(&w, &b, op)
+    } else {
+        x.apply_op3_no_bwd(&w, &b, &op)
+    }
+}
+
+struct LinearOp {
+    m: usize,
+    n: usize,
+    k: usize,
+    relu: bool,
+}
+
+/// Parallel gemm only where the product is large enough to pay for waking the pool.
+fn gemm_par_for(m: usize, n: usize, k: usize) -> gemm::Parallelism {
+    let threads = rayon::current_num_threads();
+    if threads > 1 && m * n * k >= 1 << 21 {
+        gemm::Parallelism::Rayon(threads)
+    } else {
+        gemm::Parallelism::None
+    }
+}
+
+impl CustomOp3 for LinearOp {
+    fn name(&self) -> &'static str {
+        "c2f-linear"
+    }
+
+    fn cpu_fwd(
+        &self,
+        s1: &CpuStorage,
+        l1: &Layout,
+        s2: &CpuStorage,
+        l2: &Layout,
+        s3: &CpuStorage,
+        l3: &Layout,
+    ) -> Result<(CpuStorage, Shape)> {
+        let x = cpu_slice(s1, l1, "linear input")?;
+        let w = cpu_slice(s2, l2, "linear weight")?;
+        let b = cpu_slice(s3, l3, "linear bias")?;
+        let (m, n, k) = (self.m, self.n, self.k);
+        if x.len() != m * k || w.len() != n * k || b.len() != n {
+            bail!("linear: storage sizes do not match the shapes seen at construction");
+        }
+        let mut y = alloc_f32(m * n);
+        // y[m, n] = x[m, k] · wᵀ, wᵀ(kk, j) = w[j*k + kk]
+        sgemm_par(
+            m,
+            n,
+            k,
+            &mut y,
+            n,
+            false,
+            x,
+            k,
+            1,
+            w,
+            1,
+            k,
+            gemm_par_for(m, n, k),
+        );
+        for row in y.chunks_exact_mut(n.max(1)) {
+            for (v, bb) in row.iter_mut().zip(b) {
+                let s = *v + *bb;
+                *v = if self.relu { relu0(s) } else { s };
+            }
+        }
+        Ok((CpuStorage::F32(y), Shape::from((m, n))))
+    }
+
+    fn bwd(
+        &self,
+        arg1: &Tensor,
+        arg2: &Tensor,
+        arg3: &Tensor,
+        res: &Tensor,
+        grad_res: &Tensor,
+    ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
+        let (m, n, k) = (self.m, self.n, self.k);
+        let want_dx = arg1.track_op();
+        let grad_res = grad_res.contiguous()?;
+        let (dx, dw, db) = with_cpu_data(&grad_res, |g| {
+            with_cpu_data(res, |r| {
+                let masked;
+                let dz: &[f32] = if self.relu {
+                    masked = g
+                        .iter()
+                        .zip(r)
+                        .map(|(&gv, &rv)| if rv > 0.0 { gv } else { 0.0 })
+                        .collect::<Vec<f32>>();
+                    &masked
+                } else {
+                    g
+                };
+                let mut db = vec![0f32; n];
+                for row in dz.chunks_exact(n.max(1)) {
+                    for (a, v) in db.iter_mut().zip(row) {
+                        *a += *v;
+                    }
+                }
+                // dw[n, k] = dzᵀ · x
+                let mut dw = alloc_f32(n * k);
+                with_cpu_data(arg1, |x| {
+                    sgemm_par(
+                        n,
+                        k,
+                        m,
+                        &mut dw,
+                        k,
+                        false,
+                        dz,
+                        1,
+                        n,
+                        x,
+                        k,
+                        1,
+                        gemm_par_for(n, k, m),
+                    );
+                    Ok(())
+                })?;
+                // dx[m, k] = dz · w
+                let dx = if want_dx {
+                    let mut dx = alloc_f32(m * k);
+                    with_cpu_data(arg2, |w| {
+                        sgemm_par(
+                            m,
+                            k,
+                            n,
+                            &mut dx,
+                            k,
+                            false,
+                            dz,
+                            n,
+                            1,
+                            w,
+                            k,
+                            1,
+                            gemm_par_for(m, k, n),
+                        );
+                        Ok(())
+                    })?;
+                    Some(dx)
+                } else {
+                    None
+                };
+                Ok((dx, dw, db))
+            })
+        })?;
+        let dev = arg1.device();
+        let dx = match dx {
+            Some(v) => Some(Tensor::from_vec(v, arg1.shape(), dev)?),
+            None => None,
+        };
+        Ok((
+            dx,
+            Some(Tensor::from_vec(dw, arg2.shape(), dev)?),
+            Some(Tensor::from_vec(db, arg3.shape(), dev)?),
+        ))
     }
 }
 

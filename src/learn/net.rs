@@ -17,8 +17,10 @@
 //! - Dropout masks come from a caller-owned seeded `ChaCha8Rng`, never from candle's device RNG,
 //!   so training and MC dropout are deterministic for a given seed. Weight initialisation is
 //!   seeded too.
-//! - Two interchangeable convolution implementations ([`ConvImpl`]): our fused im2col + gemm op
-//!   (`Fast`) and stock `candle_nn::Conv2d` + `max_pool2d` (`Stock`), on the same `VarMap`.
+//! - Two interchangeable implementations ([`ConvImpl`]) on the same `VarMap`: `Fast` runs the
+//!   whole conv stack as one fused im2col + gemm op ([`super::conv::conv_trunk`]) and the FC
+//!   layers as fused linear + ReLU ops ([`super::conv::linear`]); `Stock` runs
+//!   `candle_nn::Conv2d` + ReLU + `max_pool2d` and `candle_nn::Linear` (the baseline).
 //!   Caveat: candle 0.11.1's `max_pool2d` backward divides the gradient by 4, so `Stock` gives
 //!   conv-layer gradients scaled by 4^-(number of pools after the layer); Adam is invariant to
 //!   such per-tensor scales (up to its ε), and `Fast` returns the true gradient.
@@ -37,7 +39,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::conv::conv_trunk;
+use super::conv::{conv_trunk, linear, multiversioned};
 
 /// Side of the square input image, in pixels.
 pub const IMAGE_SIZE: usize = 64;
@@ -101,10 +103,10 @@ impl NetConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum ConvImpl {
-    /// Fused im2col + gemm custom op of [`super::conv`] (NHWC).
+    /// The fused custom ops of [`super::conv`] (conv trunk in NHWC, linear + ReLU).
     #[default]
     Fast,
-    /// Stock `candle_nn::Conv2d` + ReLU + `Tensor::max_pool2d` (NCHW inside).
+    /// Stock `candle_nn::Conv2d` + ReLU + `Tensor::max_pool2d` (NCHW inside), `candle_nn::Linear`.
     Stock,
 }
 
@@ -276,20 +278,41 @@ impl Net {
     pub fn head(
         &self,
         feat: &Tensor,
+        dropout: Option<&mut ChaCha8Rng>,
+        grad: bool,
+    ) -> Result<Tensor> {
+        self.fc_layers(feat, 0, dropout, grad)
+    }
+
+    /// Fully connected layers `first..` on `x` (ReLU, then dropout iff `dropout` is given,
+    /// after each but the last).
+    fn fc_layers(
+        &self,
+        x: &Tensor,
+        first: usize,
         mut dropout: Option<&mut ChaCha8Rng>,
         grad: bool,
     ) -> Result<Tensor> {
-        let mut x = feat.clone();
+        let mut x = x.clone();
         let last = self.fcs.len() - 1;
-        for (i, (wt, b)) in self.fcs.iter().enumerate() {
+        for (i, (wt, b)) in self.fcs.iter().enumerate().skip(first) {
             let (wt, b) = if grad {
                 (wt.clone(), b.clone())
             } else {
                 (wt.detach(), b.detach())
             };
-            x = Linear::new(wt, Some(b)).forward(&x)?;
+            x = match self.conv_impl {
+                ConvImpl::Fast => linear(&x, &wt, &b, i < last, grad)?,
+                ConvImpl::Stock => {
+                    let y = Linear::new(wt, Some(b)).forward(&x)?;
+                    if i < last {
+                        y.relu()?
+                    } else {
+                        y
+                    }
+                }
+            };
             if i < last {
-                x = x.relu()?;
                 if let Some(rng) = dropout.as_deref_mut() {
                     x = self.apply_dropout(&x, rng)?;
                 }
@@ -347,7 +370,8 @@ impl Net {
     }
 
     /// MC dropout: `k` stochastic predictions per image, `[n, k, 4]` (units as [`Net::predict`]).
-    /// The conv trunk has no dropout, so it runs once per image; only the head runs `k` times.
+    /// The conv trunk and the first FC layer have no dropout before them, so they run once per
+    /// image; only the rest of the head runs `k` times (masks from `rng`).
     pub fn predict_mc(
         &self,
         images: &Tensor,
@@ -356,12 +380,22 @@ impl Net {
         rng: &mut ChaCha8Rng,
     ) -> Result<Tensor> {
         let feat = self.features(images, heights, false)?;
-        let (n, f) = feat.dims2()?;
-        let rep = feat
+        // Dropout first acts after the first FC layer's ReLU: everything before is the same
+        // for all k samples, so it runs once per image.
+        let (w0, b0) = &self.fcs[0];
+        let h1 = match self.conv_impl {
+            ConvImpl::Fast => linear(&feat, w0, b0, true, false)?,
+            ConvImpl::Stock => Linear::new(w0.detach(), Some(b0.detach()))
+                .forward(&feat)?
+                .relu()?,
+        };
+        let (n, f) = h1.dims2()?;
+        let rep = h1
             .unsqueeze(1)?
             .broadcast_as((n, k, f))?
             .reshape((n * k, f))?;
-        let raw = self.head(&rep, Some(rng), false)?;
+        let rep = self.apply_dropout(&rep, rng)?;
+        let raw = self.fc_layers(&rep, 1, Some(rng), false)?;
         self.to_pose(&raw)?.reshape((n, k, OUTPUTS))
     }
 }
@@ -453,6 +487,23 @@ pub struct Adam {
     t: i32,
 }
 
+/// `m ← β1·m + (1−β1)·g`, `v ← β2·v + (1−β2)·g²`, `θ ← θ − step·m / (√v·c2 + ε)`, with
+/// `hp = [β1, β2, step, c2, ε]`.
+#[inline(always)]
+fn adam_update_impl(th: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], hp: [f32; 5]) {
+    let [b1, b2, step, c2, eps] = hp;
+    for (((ti, &gi), mi), vi) in th.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
+        *mi = b1 * *mi + (1.0 - b1) * gi;
+        *vi = b2 * *vi + (1.0 - b2) * gi * gi;
+        *ti -= step * *mi / (vi.sqrt() * c2 + eps);
+    }
+}
+
+multiversioned!(
+    /// See [`adam_update_impl`].
+    fn adam_update = adam_update_impl(th: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], hp: [f32; 5])
+);
+
 /// The fused in-place Adam update of one parameter tensor (θ is the op's destination).
 struct AdamUpdate<'a> {
     m: RefCell<&'a mut [f32]>,
@@ -484,12 +535,8 @@ impl InplaceOp2 for AdamUpdate<'_> {
         if g.len() != th.len() || m.len() != th.len() || v.len() != th.len() {
             bail!("Adam: gradient / moment sizes do not match the parameter");
         }
-        let (b1, b2) = (self.b1, self.b2);
-        for (((ti, &gi), mi), vi) in th.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
-            *mi = b1 * *mi + (1.0 - b1) * gi;
-            *vi = b2 * *vi + (1.0 - b2) * gi * gi;
-            *ti -= self.step * *mi / (vi.sqrt() * self.inv_sqrt_bc2 + self.eps);
-        }
+        let hp = [self.b1, self.b2, self.step, self.inv_sqrt_bc2, self.eps];
+        adam_update(th, g, &mut m, &mut v, hp);
         Ok(())
     }
 }
@@ -669,6 +716,58 @@ mod tests {
             mc2.flatten_all().unwrap().to_vec1::<f32>().unwrap()
         );
         assert!(net.predict(&x, None).is_err());
+    }
+
+    #[test]
+    fn mc_dropout_matches_naive_head_on_replicated_features() {
+        let (x, h, _) = batch(2, 4);
+        let net = Net::new(NetConfig::default(), ConvImpl::Fast, 3).unwrap();
+        let k = 7;
+        let mc = net
+            .predict_mc(&x, Some(&h), k, &mut ChaCha8Rng::seed_from_u64(5))
+            .unwrap();
+        // naive: the whole head on k copies of every image's features, same mask order
+        let feat = net.features(&x, Some(&h), false).unwrap();
+        let (n, f) = feat.dims2().unwrap();
+        let rep = feat
+            .unsqueeze(1)
+            .unwrap()
+            .broadcast_as((n, k, f))
+            .unwrap()
+            .reshape((n * k, f))
+            .unwrap();
+        let raw = net
+            .head(&rep, Some(&mut ChaCha8Rng::seed_from_u64(5)), false)
+            .unwrap();
+        let naive = net.to_pose(&raw).unwrap().reshape((n, k, 4)).unwrap();
+        let a = mc.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        let b = naive.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        for (u, v) in a.iter().zip(&b) {
+            assert!((u - v).abs() < 1e-5, "{u} vs {v}");
+        }
+        // the samples differ from each other, and without dropout they equal `predict`
+        assert!(a[..4] != a[4..8]);
+        let cfg = NetConfig {
+            dropout: 0.0,
+            ..NetConfig::default()
+        };
+        let net0 = Net::new(cfg, ConvImpl::Fast, 3).unwrap();
+        let mc0 = net0
+            .predict_mc(&x, Some(&h), 3, &mut ChaCha8Rng::seed_from_u64(1))
+            .unwrap();
+        let p0 = net0
+            .predict(&x, Some(&h))
+            .unwrap()
+            .to_vec2::<f32>()
+            .unwrap();
+        let mc0 = mc0.to_vec3::<f32>().unwrap();
+        for (i, row) in mc0.iter().enumerate() {
+            for s in row {
+                for (u, v) in s.iter().zip(&p0[i]) {
+                    assert!((u - v).abs() < 1e-5);
+                }
+            }
+        }
     }
 
     #[test]

@@ -28,7 +28,7 @@ impl Task for Bottle {
 
     fn spec(&self) -> TaskSpec {
         TaskSpec {
-            footprint: 0.04,
+            footprint: 0.051,
             grip: Some(Grip { opening: GRIP }),
             high_precision: false,
             tolerances: &[

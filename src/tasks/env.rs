@@ -284,6 +284,36 @@ impl TaskEnv {
         self.object_bodies.iter().map(|&b| self.body_extent(b).1).fold(f64::NEG_INFINITY, f64::max)
     }
 
+    /// Largest horizontal distance (m) from the task frame's origin of any point of the object
+    /// (the fixture's subtree and loose parts; geom bounding boxes), in the current state.
+    pub fn object_radius(&self) -> f64 {
+        let m = self.world.model();
+        let d = &self.world.data;
+        let o = self.object.pose().translation.vector;
+        let mut r: f64 = 0.0;
+        for &b in &self.object_bodies {
+            let (start, n) = (m.body_geomadr()[b], m.body_geomnum()[b]);
+            if start < 0 {
+                continue;
+            }
+            for g in start as usize..(start + n) as usize {
+                if m.geom_group()[g] > 2 {
+                    continue;
+                }
+                let x = d.geom_xmat()[g];
+                let rot = Matrix3::new(x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8]);
+                let a = m.geom_aabb()[g];
+                for corner in 0..8 {
+                    let sgn = |k: usize| if corner >> k & 1 == 1 { 1.0 } else { -1.0 };
+                    let local = Vector3::new(a[0] + sgn(0) * a[3], a[1] + sgn(1) * a[4], a[2] + sgn(2) * a[5]);
+                    let p = Vector3::from(d.geom_xpos()[g]) + rot * local - o;
+                    r = r.max(p.x.hypot(p.y));
+                }
+            }
+        }
+        r
+    }
+
     /// Lowest point (m above the table) of the held tool, if any.
     pub fn tool_bottom(&self) -> Option<f64> {
         self.tool.as_ref().map(|t| self.body_extent(t.body).0)

@@ -1,6 +1,6 @@
 //! `hammer`: the gripper holds a hammer and knocks a nail into a hole in a wooden block with
-//! one strike: a backswing, then a fast straight strike (the velocity replay the paper found
-//! well suited to such motions), then back up.
+//! one strike: from the raised hammer, a fast straight strike (the velocity replay the paper
+//! found well suited to such motions), then back up.
 //!
 //! Physics (scenes/hammer.xml): the nail slides down its hole on a slide joint with 30 N of
 //! dry friction (stiffened so that it does not creep under a smaller load) and 5 N·s/m damping.
@@ -32,7 +32,7 @@ impl Task for Hammer {
 
     fn spec(&self) -> TaskSpec {
         TaskSpec {
-            footprint: 0.05,
+            footprint: 0.051,
             grip: Some(Grip { opening: GRIP }),
             high_precision: false,
             tolerances: &[
@@ -50,7 +50,6 @@ impl Task for Hammer {
             gripper: GRIP,
             segs: vec![
                 Seg::Wait { secs: 0.2 },
-                to("raised", 0.5),
                 Seg::Move { to: Wp::Site("strike"), secs: 0.35, profile: Profile::Strike },
                 to("above", 0.6),
             ],

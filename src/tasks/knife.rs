@@ -27,7 +27,7 @@ impl Task for Knife {
 
     fn spec(&self) -> TaskSpec {
         TaskSpec {
-            footprint: 0.061,
+            footprint: 0.062,
             grip: Some(Grip { opening: GRIP }),
             high_precision: true,
             tolerances: &[

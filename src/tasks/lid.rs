@@ -26,7 +26,7 @@ impl Task for Lid {
 
     fn spec(&self) -> TaskSpec {
         TaskSpec {
-            footprint: 0.115,
+            footprint: 0.12,
             grip: None,
             high_precision: false,
             tolerances: &[
@@ -44,7 +44,7 @@ impl Task for Lid {
             segs: vec![
                 to("grasp", 0.6),
                 Seg::Grip { to: 0.0, secs: 0.3 },
-                Seg::Orbit { about: "hinge_axis", angle: 100f64.to_radians(), secs: 2.0, profile: Profile::Smooth },
+                Seg::Orbit { about: "hinge_axis", angle: 100f64.to_radians(), secs: 3.0, profile: Profile::Smooth },
                 Seg::Grip { to: 0.02, secs: 0.3 },
                 Seg::Move { to: Wp::Tool([0.0, 0.0, -0.05]), secs: 0.6, profile: Profile::Smooth },
             ],

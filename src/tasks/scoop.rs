@@ -1,6 +1,7 @@
 //! `scoop`: the gripper holds a scoop and scoops up a small bag lying on the table. The demo
-//! starts with the scoop pitched 12° (leading edge down: the demo's R), lowers the edge to just
-//! above the table beside the bag, thrusts it under the bag with a quick forward push (peak
+//! starts with the scoop pitched 12° (leading edge down: the demo's R) 10 cm above the table,
+//! the tcp beyond the bag so that the wrist camera sees the bag past the blade; it moves back
+//! behind the bag, lowers the edge to just above the table, thrusts it under the bag with a quick forward push (peak
 //! ≈ 0.5 m/s), tips the scoop back with a flick and lifts it 10 cm.
 //!
 //! Physics (scenes/scoop.xml): the bag is a rigid bean bag of six 11 mm spheres (58 × 40 ×
@@ -33,11 +34,11 @@ impl Task for Scoop {
 
     fn spec(&self) -> TaskSpec {
         TaskSpec {
-            footprint: 0.09,
+            footprint: 0.095,
             grip: Some(Grip { opening: GRIP }),
             high_precision: false,
             tolerances: &[
-                ("scoop", "2 mm blade, 110 × 90 mm, 22 mm walls on three sides; pitched 12° (R) for the thrust"),
+                ("scoop", "2 mm blade, 110 × 60 mm, 22 mm walls on three sides; pitched 12° (R) for the thrust"),
                 ("edge", "passes 1.5 mm above the table"),
                 ("bag", "six 11 mm spheres, 58 × 40 × 22 mm, 40 g; backstop 3 mm beyond it"),
             ],
@@ -49,7 +50,7 @@ impl Task for Scoop {
         Script {
             start: "start",
             gripper: GRIP,
-            segs: vec![to("down", 0.6), to("thrust", 0.3), to("tilt", 0.3), to("lift", 0.8)],
+            segs: vec![to("behind", 0.9), to("down", 0.5), to("thrust", 0.3), to("tilt", 0.3), to("lift", 0.8)],
         }
     }
 

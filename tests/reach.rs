@@ -1,0 +1,298 @@
+//! The seven target-reaching objects: every scene loads with a usable mocap `object`, its
+//! footprint is 5–25 cm, the artificial bottleneck is seeded, above the top by ≥ 2 cm and over
+//! the footprint, poses round-trip, the wrist camera sees the yaw (not rotationally symmetric),
+//! and a user's object file is wrapped into a scene (bad ones fail clearly).
+//!
+//! `cargo test --release --test reach -- --ignored contact_sheet` renders every object's wrist
+//! views into `results/reach_objects.png`.
+
+use std::path::Path;
+
+use c2f::config::Config;
+use c2f::sim::pose::{vertical, yaw_of, Pose};
+use c2f::sim::{Camera, Image, World};
+use c2f::tasks::reach::{self, ReachObject, CLEARANCE, HEIGHT_SPREAD, OBJECTS, YAW_RANGE};
+use c2f::Error;
+
+/// Mean absolute per-byte difference (0–255) that a 45° turn of the object must exceed in the
+/// 64×64 wrist image from 30 cm above it (tcp at z = 0.30 over the object). Measured with
+/// MuJoCo 3.17 on llvmpipe: 4.1 (mug), 5.7 (stapler), 6.0 (teapot), 11.3 (truck), 13.8 (cereal),
+/// 14.5 (shoe), 18.8 (kettle); rendering the same state twice differs by 0.
+const ROTATION_DIFF_MIN: f64 = 3.0;
+
+/// Farthest the wrist camera's near clip plane may be, m. At the lowest bottleneck (tcp 2 cm
+/// above the object's top) the camera, 5.9 cm behind the tcp, is ~8 cm above the top: a nearer
+/// plane must leave that in view.
+const ZNEAR_MAX: f64 = 0.04;
+
+fn world(name: &str) -> World {
+    reach::load(name, &Config::default()).unwrap_or_else(|e| panic!("{name}: {e}"))
+}
+
+#[test]
+fn every_object_loads_with_a_sized_footprint() {
+    assert_eq!(OBJECTS.len(), 7);
+    for name in OBJECTS {
+        let w = world(name);
+        let ext = reach::extent(&w).unwrap();
+        let f = ext.footprint;
+        eprintln!(
+            "{name:8} {:5.1} x {:4.1} cm, top {:4.1} cm, x [{:+.3}, {:+.3}] y [{:+.3}, {:+.3}]",
+            f.width() * 100.0,
+            f.depth() * 100.0,
+            ext.top * 100.0,
+            f.min_x,
+            f.max_x,
+            f.min_y,
+            f.max_y
+        );
+        assert!(f.size() >= 0.05 && f.size() <= 0.25, "{name}: {:.1} cm across", f.size() * 100.0);
+        assert!(f.width().min(f.depth()) >= 0.03, "{name}: thinner than 3 cm");
+        assert!(f.contains(0.0, 0.0), "{name}: the object frame is not over the object");
+        assert!(ext.top > 0.02 && ext.top < 0.25, "{name}: top at {:.1} cm", ext.top * 100.0);
+        // The object stands on the table at the training pose.
+        let p = reach::object_pose(&w).unwrap();
+        assert!((p.translation.vector - nalgebra::Vector3::new(0.6, 0.0, 0.0)).norm() < 1e-12, "{name}");
+        assert!(p.rotation.angle() < 1e-12, "{name}");
+    }
+}
+
+#[test]
+fn unknown_object_lists_the_registered_ones() {
+    let e = ReachObject::named("anvil").expect_err("must fail");
+    assert!(matches!(e, Error::UnknownScene { .. }));
+    let s = e.to_string();
+    assert!(s.contains("anvil") && OBJECTS.iter().all(|o| s.contains(o)), "{s}");
+    // A scene that exists but is not a reaching object is refused too.
+    assert!(ReachObject::named("arm").is_err());
+}
+
+#[test]
+fn bottleneck_is_above_the_top_over_the_footprint_and_seeded() {
+    for name in OBJECTS {
+        let w = world(name);
+        let ext = reach::extent(&w).unwrap();
+        for seed in 0..50 {
+            let b = reach::artificial_bottleneck(&w, seed).unwrap();
+            let t = b.translation.vector;
+            assert!(ext.footprint.contains(t.x, t.y), "{name} seed {seed}: ({:.3}, {:.3}) off the footprint", t.x, t.y);
+            assert!(t.z >= ext.top + CLEARANCE - 1e-12, "{name} seed {seed}: only {:.1} mm above the top", (t.z - ext.top) * 1e3);
+            assert!(t.z <= ext.top + CLEARANCE + HEIGHT_SPREAD + 1e-12, "{name} seed {seed}");
+            // Vertical (tcp z straight down) with a yaw inside ±45°.
+            let z = b.rotation * nalgebra::Vector3::z();
+            assert!((z + nalgebra::Vector3::z()).norm() < 1e-12, "{name}: not vertical");
+            assert!(yaw_of(&b.rotation).abs() <= YAW_RANGE + 1e-12, "{name}");
+            assert_eq!(b, reach::artificial_bottleneck(&w, seed).unwrap(), "{name}: same seed, other bottleneck");
+        }
+        assert_ne!(reach::artificial_bottleneck(&w, 1).unwrap(), reach::artificial_bottleneck(&w, 2).unwrap());
+    }
+}
+
+#[test]
+fn object_pose_round_trips_and_carries_the_bottleneck() {
+    let mut w = world("truck");
+    let b_obj = reach::artificial_bottleneck(&w, 3).unwrap();
+    for (x, y, yaw) in [(0.5, -0.15, 0.7), (0.75, 0.12, -0.785), (0.6, 0.0, 0.0)] {
+        reach::set_object_pose(&mut w, x, y, yaw).unwrap();
+        let p = reach::object_pose(&w).unwrap();
+        let want = vertical(x, y, 0.0, yaw) * vertical(0.0, 0.0, 0.0, 0.0).inverse();
+        assert!((p.translation.vector - want.translation.vector).norm() < 1e-12);
+        assert!(p.rotation.angle_to(&want.rotation) < 1e-12);
+        // The simulation's body frame follows the mocap pose after set_object_pose.
+        let body = w.model().name_to_id(mujoco_rs::prelude::MjtObjBase::mjOBJ_BODY, "object").unwrap();
+        let xp = w.data.xpos()[body];
+        assert!((xp[0] - x).abs() < 1e-12 && (xp[1] - y).abs() < 1e-12 && xp[2].abs() < 1e-12);
+        // The bottleneck is fixed to the object: T_RB = T_RO · T_OB, still vertical, yaws add.
+        let b = reach::bottleneck_in_world(&w, 3).unwrap();
+        assert!((b.translation.vector - (p * b_obj).translation.vector).norm() < 1e-12);
+        let dyaw = c2f::sim::pose::wrap_angle(yaw_of(&b.rotation) - yaw_of(&b_obj.rotation) - yaw);
+        assert!(dyaw.abs() < 1e-9);
+        assert!((b.rotation * nalgebra::Vector3::z() + nalgebra::Vector3::z()).norm() < 1e-12);
+    }
+    // reset() puts the object back at its training pose.
+    reach::set_object_pose(&mut w, 0.5, 0.1, 0.3).unwrap();
+    w.reset();
+    assert!((reach::object_pose(&w).unwrap().translation.vector - nalgebra::Vector3::new(0.6, 0.0, 0.0)).norm() < 1e-12);
+}
+
+#[test]
+fn bottleneck_is_reachable_at_the_edges_of_the_test_range() {
+    // Object yaw ±45° (the 90° test range) plus bottleneck yaw ±45°: the arm must reach it.
+    for name in OBJECTS {
+        let mut w = world(name);
+        for (x, y, yaw) in [(0.4, -0.2, -YAW_RANGE), (0.8, 0.2, YAW_RANGE), (0.4, 0.2, YAW_RANGE), (0.8, -0.2, -YAW_RANGE)] {
+            reach::set_object_pose(&mut w, x, y, yaw).unwrap();
+            for seed in 0..4 {
+                let b = reach::bottleneck_in_world(&w, seed).unwrap();
+                w.teleport(&b).unwrap_or_else(|e| panic!("{name} at ({x}, {y}, {yaw:.2}), seed {seed}: {e}"));
+            }
+        }
+    }
+}
+
+#[test]
+fn near_clip_plane_keeps_the_object_in_view_at_the_bottleneck() {
+    for name in OBJECTS {
+        let w = world(name);
+        let m = w.model();
+        let (znear, extent) = (m.vis().map.znear as f64, m.stat().extent);
+        let near = znear * extent;
+        assert!(
+            near <= ZNEAR_MAX,
+            "{name}: the wrist camera clips everything nearer than {:.1} cm (<visual><map znear=\"{znear:.4}\"> x model \
+             extent {extent:.2} m), so the object's top vanishes at the bottleneck (~8 cm below the camera); \
+             lower znear or pin <statistic extent> in scenes/common/arena.xml",
+            near * 100.0
+        );
+    }
+}
+
+fn wrist_image(w: &mut World, cam: &mut Camera, pose: &Pose) -> Image {
+    w.teleport(pose).unwrap_or_else(|e| panic!("teleport: {e}"));
+    cam.render(&mut w.data).expect("render")
+}
+
+#[test]
+fn wrist_image_shows_the_yaw() {
+    let mut weak = Vec::new();
+    for name in OBJECTS {
+        let mut w = world(name);
+        let mut cam = Camera::wrist(w.model(), &w.arm, 64).expect("EGL renderer");
+        let above = vertical(0.6, 0.0, 0.30, 0.0);
+        reach::set_object_pose(&mut w, 0.6, 0.0, 0.0).unwrap();
+        let a = wrist_image(&mut w, &mut cam, &above);
+        let a2 = wrist_image(&mut w, &mut cam, &above);
+        assert_eq!(a, a2, "{name}: rendering is not deterministic");
+        reach::set_object_pose(&mut w, 0.6, 0.0, YAW_RANGE).unwrap();
+        let b = wrist_image(&mut w, &mut cam, &above);
+        let d = a.mean_abs_diff(&b);
+        eprintln!("{name:8} 45° turn: mean abs diff {d:.2}");
+        if d <= ROTATION_DIFF_MIN {
+            weak.push(format!("{name}: {d:.2}"));
+        }
+    }
+    assert!(weak.is_empty(), "a 45° turn barely changes the image (mean abs diff <= {ROTATION_DIFF_MIN}): {weak:?}");
+}
+
+#[test]
+fn object_file_is_wrapped_into_a_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    // A textured block: its texture sits next to the file and is found relative to it.
+    let tex = image::RgbImage::from_fn(16, 16, |x, y| image::Rgb([(x * 16) as u8, (y * 16) as u8, 90]));
+    tex.save(dir.path().join("block.png")).unwrap();
+    let file = dir.path().join("block.xml");
+    std::fs::write(
+        &file,
+        r#"<mujoco model="block">
+  <asset>
+    <texture name="block" type="2d" file="block.png"/>
+    <material name="block" texture="block"/>
+  </asset>
+  <worldbody>
+    <body name="object" mocap="true" pos="0.6 0 0">
+      <geom type="box" size="0.08 0.04 0.03" pos="0 0 0.03" material="block" contype="2" conaffinity="3"/>
+      <geom type="box" size="0.01 0.01 0.01" pos="0.06 0 0.07" rgba="1 0 0 1"/>
+    </body>
+  </worldbody>
+</mujoco>
+"#,
+    )
+    .unwrap();
+    let obj = ReachObject::from_object_file(&file).unwrap_or_else(|e| panic!("{e}"));
+    assert_eq!(obj.name(), "block");
+    assert!(obj.scene().is_file());
+    let mut w = obj.load(&Config::default()).unwrap();
+    let ext = reach::extent(&w).unwrap();
+    assert!((ext.footprint.width() - 0.16).abs() < 1e-9 && (ext.footprint.depth() - 0.08).abs() < 1e-9, "{ext:?}");
+    assert!((ext.top - 0.08).abs() < 1e-9);
+    reach::set_object_pose(&mut w, 0.55, 0.05, 0.4).unwrap();
+    let b = reach::bottleneck_in_world(&w, 0).unwrap();
+    w.teleport(&b).unwrap();
+    let mut cam = Camera::wrist(w.model(), &w.arm, 64).unwrap();
+    assert!(cam.render(&mut w.data).unwrap().std_dev() > 5.0);
+}
+
+#[test]
+fn bad_object_files_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    // Missing file.
+    let e = ReachObject::from_object_file(&dir.path().join("nope.xml")).expect_err("must fail").to_string();
+    assert!(e.contains("nope.xml"), "{e}");
+    // Malformed XML: MuJoCo's message and the user's path.
+    let p = write("broken.xml", "<mujoco><worldbody><body name='object' mocap='true'><geom type='sphere' size='0.05'/></body></worldbody>");
+    let e = ReachObject::from_object_file(&p).expect_err("must fail");
+    assert!(matches!(e, Error::ModelLoad { .. }), "{e:?}");
+    let s = e.to_string();
+    assert!(s.contains("broken.xml") && s.contains("MuJoCo could not load") && s.to_lowercase().contains("xml"), "{s}");
+    // A missing texture file: MuJoCo names it.
+    let p = write(
+        "notex.xml",
+        r#"<mujoco><asset><texture name="t" type="2d" file="missing.png"/><material name="m" texture="t"/></asset>
+  <worldbody><body name="object" mocap="true" pos="0.6 0 0"><geom type="box" size="0.05 0.05 0.05" material="m"/></body></worldbody></mujoco>"#,
+    );
+    let s = ReachObject::from_object_file(&p).expect_err("must fail").to_string();
+    assert!(s.contains("notex.xml") && s.contains("missing.png"), "{s}");
+    // No body named object.
+    let p = write("noobj.xml", r#"<mujoco><worldbody><body name="thing" mocap="true"><geom type="sphere" size="0.05"/></body></worldbody></mujoco>"#);
+    let s = ReachObject::from_object_file(&p).expect_err("must fail").to_string();
+    assert!(s.contains("noobj.xml") && s.contains("object"), "{s}");
+    // Not a mocap body.
+    let p = write("free.xml", r#"<mujoco><worldbody><body name="object" pos="0.6 0 0.05"><geom type="sphere" size="0.05"/></body></worldbody></mujoco>"#);
+    let s = ReachObject::from_object_file(&p).expect_err("must fail").to_string();
+    assert!(s.contains("free.xml") && s.contains("mocap"), "{s}");
+    // A name clash with the arena.
+    let p = write("clash.xml", r#"<mujoco><worldbody><body name="object" mocap="true"><geom name="table" type="sphere" size="0.05"/></body></worldbody></mujoco>"#);
+    let s = ReachObject::from_object_file(&p).expect_err("must fail").to_string();
+    assert!(s.contains("clash.xml") && s.contains("table"), "{s}");
+    eprintln!("{s}");
+}
+
+/// Pastes `img` scaled up by `k` at (x0, y0).
+fn paste(sheet: &mut image::RgbImage, img: &Image, k: u32, x0: u32, y0: u32) {
+    for y in 0..img.height as u32 * k {
+        for x in 0..img.width as u32 * k {
+            let i = ((y / k) as usize * img.width + (x / k) as usize) * 3;
+            sheet.put_pixel(x0 + x, y0 + y, image::Rgb([img.rgb[i], img.rgb[i + 1], img.rgb[i + 2]]));
+        }
+    }
+}
+
+/// The contact sheet results/reach_objects.png: one column per object (OBJECTS order); rows:
+/// (1) the start view, 50 cm above the task-space centre, object at its training pose; (2) 10 cm
+/// above the bottleneck (seed 0), training pose; (3) the start view with the object moved to
+/// (0.68, −0.1) and turned by 45°; (4) 10 cm above that pose's bottleneck for seed 1 (for seed 0
+/// it would repeat row 2: the bottleneck moves with the object). Each 64×64 wrist image is
+/// scaled ×3 (nearest) with a 4 px gap.
+#[test]
+#[ignore = "writes results/reach_objects.png; run with --ignored contact_sheet"]
+fn contact_sheet() {
+    let (k, gap) = (3u32, 4u32);
+    let tile = 64 * k + gap;
+    let mut sheet = image::RgbImage::from_pixel(tile * OBJECTS.len() as u32 + gap, tile * 4 + gap, image::Rgb([255, 255, 255]));
+    let cfg = Config::default();
+    let ts = &cfg.task_space;
+    let start = vertical(ts.center_x, ts.center_y, ts.start_height, 0.0);
+    for (col, name) in OBJECTS.iter().enumerate() {
+        let mut w = world(name);
+        let mut cam = Camera::wrist(w.model(), &w.arm, cfg.camera.wrist_size).unwrap();
+        for (row, (x, y, yaw)) in [(0.6, 0.0, 0.0), (0.68, -0.1, YAW_RANGE)].into_iter().enumerate() {
+            reach::set_object_pose(&mut w, x, y, yaw).unwrap();
+            let a = wrist_image(&mut w, &mut cam, &start);
+            let mut near = reach::bottleneck_in_world(&w, row as u64).unwrap();
+            near.translation.vector.z += 0.10;
+            let b = wrist_image(&mut w, &mut cam, &near);
+            let x0 = gap + col as u32 * tile;
+            paste(&mut sheet, &a, k, x0, gap + (2 * row as u32) * tile);
+            paste(&mut sheet, &b, k, x0, gap + (2 * row as u32 + 1) * tile);
+        }
+    }
+    let out = Path::new(env!("CARGO_MANIFEST_DIR")).join("results/reach_objects.png");
+    std::fs::create_dir_all(out.parent().unwrap()).unwrap();
+    sheet.save(&out).unwrap();
+    eprintln!("wrote {}", out.display());
+}

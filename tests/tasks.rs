@@ -1,0 +1,211 @@
+//! The eight imitation tasks end to end: every registered task has a scene and a valid demo
+//! that starts above the object; the first axiom holds in simulation (the oracle succeeds on
+//! ≥ 19 of 20 seeded object poses per task); the null checks fail (a no-op episode fails every
+//! task, a start 2 cm off the bottleneck fails the high-precision tasks, a slow push does not
+//! drive the nail); episodes are deterministic; bad input gives clear errors.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+use c2f::config::Config;
+use c2f::tasks::demo::Demo;
+use c2f::tasks::env::TaskEnv;
+use c2f::tasks::episode::{self, EpisodeOptions, EpisodeStart};
+use c2f::tasks::{self, Task};
+
+const SEED: u64 = 0;
+
+fn demo_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join("demos")
+}
+
+fn demo(task: &dyn Task) -> Demo {
+    Demo::load(&demo_dir().join(format!("{}.yaml", task.name())), Some(task.name()), &Config::default())
+        .unwrap_or_else(|e| panic!("{}: {e}", task.name()))
+}
+
+fn c2f() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_c2f"))
+}
+
+#[test]
+fn registry_has_the_eight_tasks_with_scenes_and_demos_above_the_object() {
+    assert_eq!(tasks::names(), ["bottle", "plate", "screwdriver", "lid", "hammer", "scoop", "knife", "plug"]);
+    let cfg = Config::default();
+    for task in tasks::registry().iter().copied() {
+        let mut env = TaskEnv::new(task, &cfg).unwrap_or_else(|e| panic!("{}: {e}", task.name()));
+        let r = env.object_radius();
+        assert!(r <= task.spec().footprint, "{}: object radius {r:.3} m exceeds its footprint", task.name());
+        let d = demo(task);
+        episode::check_demo(&mut env, &d).unwrap_or_else(|e| panic!("{e}"));
+        assert!(!task.spec().tolerances.is_empty() && !task.spec().success.is_empty(), "{}", task.name());
+    }
+}
+
+#[test]
+fn oracle_succeeds_on_19_of_20_poses_for_every_task() {
+    let cfg = Config::default();
+    let opts = EpisodeOptions::default();
+    let mut failed = Vec::new();
+    for task in tasks::registry().iter().copied() {
+        let d = demo(task);
+        let poses = episode::sample_object_poses(task, &cfg.task_space, 20, SEED).unwrap();
+        let t0 = Instant::now();
+        let rep = episode::evaluate(task, &d, &cfg, &poses, EpisodeStart::Oracle, &opts).unwrap();
+        eprintln!(
+            "{}: {}/20 ({:.3} s per episode on {} threads)",
+            task.name(),
+            rep.successes(),
+            t0.elapsed().as_secs_f64() / 20.0,
+            rayon::current_num_threads()
+        );
+        for (p, o) in rep.results.iter().filter(|(_, o)| !o.success) {
+            eprintln!("  fail at {p:?}: {:?}", o.reason);
+        }
+        if rep.successes() < 19 {
+            failed.push(task.name());
+        }
+    }
+    assert!(failed.is_empty(), "oracle below 19/20: {failed:?}");
+}
+
+#[test]
+fn noop_episode_fails_every_task() {
+    let cfg = Config::default();
+    let opts = EpisodeOptions::default();
+    for task in tasks::registry().iter().copied() {
+        let d = demo(task).noop();
+        let poses = episode::sample_object_poses(task, &cfg.task_space, 5, SEED).unwrap();
+        let rep = episode::evaluate(task, &d, &cfg, &poses, EpisodeStart::Oracle, &opts).unwrap();
+        assert_eq!(rep.successes(), 0, "{}: the no-op episode succeeded", task.name());
+        assert!(rep.results.iter().all(|(_, o)| o.reason.is_some()), "{}: failures must say why", task.name());
+    }
+}
+
+#[test]
+fn offset_start_fails_the_high_precision_tasks() {
+    let cfg = Config::default();
+    let opts = EpisodeOptions::default();
+    let high: Vec<_> = tasks::registry().iter().copied().filter(|t| t.spec().high_precision).collect();
+    assert_eq!(high.iter().map(|t| t.name()).collect::<Vec<_>>(), ["screwdriver", "knife", "plug"]);
+    for task in high {
+        let d = demo(task);
+        let poses = episode::sample_object_poses(task, &cfg.task_space, 3, SEED).unwrap();
+        for off in [[0.02, 0.0, 0.0], [-0.02, 0.0, 0.0], [0.0, 0.02, 0.0], [0.0, -0.02, 0.0]] {
+            let rep = episode::evaluate(task, &d, &cfg, &poses, EpisodeStart::Offset(off), &opts).unwrap();
+            assert_eq!(rep.successes(), 0, "{}: a start offset by {off:?} succeeded", task.name());
+        }
+    }
+}
+
+#[test]
+fn hammer_needs_a_strike_not_a_slow_push() {
+    // The same commanded path at a quarter of the demo's speed (each twist held four times as
+    // long at a quarter of its value) must not drive the nail.
+    let cfg = Config::default();
+    let task = tasks::find("hammer").unwrap();
+    let d = demo(task);
+    let mut slow = d.clone();
+    slow.twists = d
+        .twists
+        .iter()
+        .flat_map(|t| {
+            let q = c2f::sim::Twist { v: t.v.map(|x| x / 4.0), w: t.w.map(|x| x / 4.0), gripper: t.gripper };
+            [q; 4]
+        })
+        .collect();
+    let poses = episode::sample_object_poses(task, &cfg.task_space, 4, SEED).unwrap();
+    let opts = EpisodeOptions::default();
+    let fast = episode::evaluate(task, &d, &cfg, &poses, EpisodeStart::Oracle, &opts).unwrap();
+    let rep = episode::evaluate(task, &slow, &cfg, &poses, EpisodeStart::Oracle, &opts).unwrap();
+    for (_, o) in &rep.results {
+        eprintln!("slow push: {:?}", o.metrics);
+    }
+    assert_eq!(fast.successes(), 4);
+    assert_eq!(rep.successes(), 0, "a slow push drove the nail");
+}
+
+#[test]
+fn episodes_are_deterministic() {
+    let cfg = Config::default();
+    let opts = EpisodeOptions::default();
+    for name in ["scoop", "plug"] {
+        let task = tasks::find(name).unwrap();
+        let d = demo(task);
+        let poses = episode::sample_object_poses(task, &cfg.task_space, 3, 5).unwrap();
+        assert_eq!(poses, episode::sample_object_poses(task, &cfg.task_space, 3, 5).unwrap());
+        let a = episode::evaluate(task, &d, &cfg, &poses, EpisodeStart::Oracle, &opts).unwrap();
+        let b = episode::evaluate(task, &d, &cfg, &poses, EpisodeStart::Oracle, &opts).unwrap();
+        let ma: Vec<_> = a.results.iter().map(|(_, o)| o.metrics.clone()).collect();
+        let mb: Vec<_> = b.results.iter().map(|(_, o)| o.metrics.clone()).collect();
+        assert_eq!(ma, mb, "{name}");
+    }
+}
+
+#[test]
+fn oracle_cli_prints_one_line_per_task() {
+    let out = c2f().args(["oracle", "--tasks", "bottle,plug", "--poses", "3", "--seed", "1"]).output().unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(out.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(stdout.lines().collect::<Vec<_>>(), ["bottle: 3/3", "plug: 3/3"]);
+}
+
+#[test]
+fn unknown_task_is_a_clear_error() {
+    let out = c2f().args(["oracle", "--tasks", "bottle,teapot", "--poses", "1"]).output().unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("teapot") && err.contains("plug"), "{err}");
+    let e = tasks::find("teapot").err().map(|e| e.to_string()).unwrap_or_default();
+    assert!(e.contains("teapot") && e.contains("bottle"), "{e}");
+}
+
+#[test]
+fn malformed_demo_files_are_rejected_naming_the_field() {
+    let good = std::fs::read_to_string(demo_dir().join("plug.yaml")).unwrap();
+    let rate_line = good.lines().find(|l| l.starts_with("control_hz:")).unwrap().to_string();
+    let first_row = good.lines().find(|l| l.starts_with("  - [")).unwrap().to_string();
+    let nan_row = {
+        let mut cols: Vec<String> = first_row.trim_start_matches("  - [").trim_end_matches(']').split(", ").map(String::from).collect();
+        cols[2] = ".nan".into();
+        format!("  - [{}]", cols.join(", "))
+    };
+    let cases = [
+        ("missing field", good.replace(&format!("{rate_line}\n"), ""), "control_hz"),
+        ("NaN", good.replacen(&first_row, &nan_row, 1), "twists[0]"),
+        ("wrong rate", good.replace(&rate_line, "control_hz: 60"), "60 Hz"),
+        ("wrong task", good.replace("task: plug", "task: knife"), "task"),
+    ];
+    let dir = tempfile::tempdir().unwrap();
+    for (what, text, needle) in cases {
+        let e = Demo::from_yaml_str(&text, "plug.yaml", Some("plug"), &Config::default()).unwrap_err().to_string();
+        assert!(e.contains(needle), "{what}: {e}");
+        std::fs::write(dir.path().join("plug.yaml"), &text).unwrap();
+        let out = c2f()
+            .args(["oracle", "--tasks", "plug", "--poses", "1", "--demos"])
+            .arg(dir.path())
+            .output()
+            .unwrap();
+        assert!(!out.status.success(), "{what}: accepted");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(needle) && err.contains("plug.yaml"), "{what}: {err}");
+    }
+    let out = c2f().args(["oracle", "--tasks", "plug", "--demos", "/nonexistent/dir"]).output().unwrap();
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("plug.yaml"));
+}
+
+#[test]
+fn render_shows_a_task_scene() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = c2f().args(["render", "--scene", "plug", "--out"]).arg(dir.path()).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    for f in ["wrist.png", "scene.png"] {
+        let img = image::open(dir.path().join(f)).unwrap().to_rgb8();
+        let px: Vec<u8> = img.into_raw();
+        let mean = px.iter().map(|&v| v as f64).sum::<f64>() / px.len() as f64;
+        let var = px.iter().map(|&v| (v as f64 - mean).powi(2)).sum::<f64>() / px.len() as f64;
+        assert!(var.sqrt() > 5.0, "{f} looks blank");
+    }
+}
