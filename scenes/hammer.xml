@@ -2,9 +2,9 @@
      hole in a wooden block with one strike.
      The nail slides down its hole on a slide joint with dry friction 30 N (frictionloss, made
      stiff with solreffriction/solimpfriction so that it does not creep under a load below 30 N)
-     and light damping. A slow push along the same path does not beat it: the position-servoed
-     arm pushes with about 5 N per mm of commanded overshoot, and the strike's commanded path
-     goes only 10 mm past the nail head, so only the strike's momentum drives the nail home.
+     and light damping. A slow push along the same path does not beat it: the strike's commanded
+     path goes only 10 mm past the nail head, so the arm's quasi-static push is small and the
+     strike's momentum drives the nail home (strike 13-17 mm, quarter-speed push 7-9 mm).
      Hammer: 0.8 kg head (24 x 24 mm face) 100 mm from the grip. Nail: 16 x 16 mm head standing
      20 mm proud. Success: nail driven >= 10 mm.
      Frames: `fixture` (mocap) = task frame on the table, at the nail; the `tool` frame is the

@@ -1,8 +1,9 @@
 <!-- Task `lid` (src/tasks/lid.rs): the gripper lifts the hinged lid of a box to upright by a
      fin on the lid's top: grasp the fin (closing the fingers on it; no weld, friction only),
      swing it 100 deg about the hinge, let go. The lid then falls onto its stop at 110 deg.
-     The hinge is on the robot's side of the box, so the lid swings toward the robot and the
-     gripper ends pointing away from it.
+     The hinge is on the box's -x side (toward the robot), so the lid swings up toward the robot
+     and the gripper ends pointing away from it; the box is turned -45 deg in the task frame (see
+     `box_frame`).
      Hinge: range 0 .. 110 deg, friction 0.01 N m, damping 0.02 N m s. Lid 0.12 kg.
      Tolerances: fin 12 mm thick, 40 mm wide, 24 mm tall; the fingers open to 39 mm around it
      (13.5 mm clearance per side) and close with about 2 N. Success: lid angle >= 70 deg.
@@ -22,6 +23,11 @@
   </default>
   <worldbody>
     <body name="fixture" mocap="true" pos="0.6 0 0" childclass="fixture">
+     <!-- The box sits turned -45 deg in the task frame: with the object yaw within +-45 deg the
+          lid then swings toward directions -90 .. 0 deg, where the arm stays clear of its wrist
+          singularity along the whole swing (turned 0 deg, about 2 % of poses near +30 deg lost
+          the grasp there). -->
+     <body name="box_frame" euler="0 0 -0.78539816">
       <!-- Demo waypoints (tcp frames): fingers open, 18 mm above the fin's top; around the fin
            (finger tips 2 mm above the lid); the hinge axis (z = opening direction). -->
       <site name="start" class="wp" pos="0.055 0 0.13" euler="3.14159265 0 0"/>
@@ -37,6 +43,7 @@
         <geom name="lid" size="0.0725 0.092 0.003" pos="0.0725 0 0.003" rgba="0.8 0.25 0.2 1" mass="0.1"/>
         <geom name="fin" size="0.006 0.02 0.012" pos="0.125 0 0.018" rgba="0.95 0.85 0.3 1" mass="0.02"/>
       </body>
+     </body>
     </body>
   </worldbody>
 </mujoco>

@@ -1,7 +1,8 @@
 <!-- Task `plug` (src/tasks/plug.rs): the gripper holds a two-pin plug and inserts it into a
      socket that can slide compliantly on the table, as in the paper.
-     Tolerances: pins 4 x 4 mm square, 15 mm long, 19 mm apart; holes 5 x 5 mm, 20 mm deep
-     (0.5 mm clearance per side); the socket slides +-10 mm in x and y on springs (300 N/m),
+     Tolerances: round pins 4 mm in diameter with rounded tips, 15 mm long, 19 mm apart; square
+     holes 5 x 5 mm, 20 mm deep, no chamfer (0.5 mm clearance per side); the socket slides
+     +-10 mm in x and y on springs (300 N/m),
      damping 8 N s/m, friction 0.3 N. Success: both pin tips >= 10 mm deep inside their holes.
      Frames: `fixture` (mocap) = task frame on the table; the `tool` frame is its grasp frame
      (= the tcp while held; z points down, toward the pins; its y axis is the world's -y at

@@ -3,8 +3,8 @@
      (clockwise from above), then withdraws.
      The screw turns on a vertical hinge with friction (0.05 N m) and damping; the blade drives
      it only through contact with the walls of the head's slot.
-     Tolerances: blade 1.2 mm thick, 5 mm wide; slot 2 mm wide, 3 mm deep, 16 mm long (0.4 mm
-     clearance per side; about 9 deg of free play before the blade bites). Success: screw turned
+     Tolerances: blade 1.2 mm thick (tip edge rounded), 5 mm wide; slot 2 mm wide, 3 mm deep,
+     16 mm long (0.4 mm clearance per side; about 9 deg of free play before the blade bites). Success: screw turned
      >= 80 deg clockwise.
      Frames: `fixture` (mocap) = task frame on the table; the `tool` frame is the screwdriver's
      grasp frame on the handle (= the tcp while held; z points down, toward the blade). -->

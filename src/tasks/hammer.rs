@@ -4,10 +4,11 @@
 //!
 //! Physics (scenes/hammer.xml): the nail slides down its hole on a slide joint with 30 N of
 //! dry friction (stiffened so that it does not creep under a smaller load) and 5 N·s/m damping.
-//! The strike's commanded path goes only 10 mm past the nail head's starting height; the
-//! position-servoed arm pushes with roughly 5 N per mm of overshoot, so a slow push along the
-//! same path leaves the nail short (`tests/tasks.rs`: the demo at a quarter of its speed drives
-//! it 7–9 mm), while the strike's momentum (0.8 kg head, about 0.6 m/s) drives it 11–16 mm.
+//! The strike's commanded path goes only 10 mm past the nail head's starting height, so the
+//! quasi-static push of the position-servoed arm is small; the strike's momentum (0.8 kg head
+//! at about 0.6 m/s) does the rest. Measured over 20 seeded poses: the strike drives the nail
+//! 13–17 mm; the same path at a quarter of the speed (a slow push, `tests/tasks.rs`) 7–9 mm.
+//! The handle is held turned 35° in the hand so that the wrist camera sees the block beside it.
 //! Tolerances: 24 × 24 mm face on a 16 × 16 mm nail head. Success: nail driven ≥ 10 mm.
 
 use crate::error::Result;
@@ -36,7 +37,7 @@ impl Task for Hammer {
             grip: Some(Grip { opening: GRIP }),
             high_precision: false,
             tolerances: &[
-                ("hammer", "0.8 kg head, 24 × 24 mm face, 100 mm from the grip"),
+                ("hammer", "0.8 kg head, 24 × 24 mm face, 100 mm from the grip (handle turned 35° in the hand)"),
                 ("nail", "16 × 16 mm head, 20 mm proud; slide with 30 N dry friction, 5 N·s/m damping"),
                 ("strike", "commanded 10 mm past the nail head at ≈ 0.6 m/s; a quarter-speed push of the same path fails"),
             ],

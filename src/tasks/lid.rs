@@ -1,7 +1,11 @@
 //! `lid`: the gripper lifts the hinged lid of a box to upright. It grasps a fin on the lid's
-//! top (the fingers close on it: friction, no weld), swings it 100° about the hinge (a person
-//! lifting a lid by its edge; the tcp follows the lid's arc and ends pointing horizontally),
-//! lets go and withdraws; the lid, past vertical, falls open onto its stop at 110°.
+//! top (the fingers close on it: friction, no weld), swings it 100° about the hinge in 3 s (a
+//! person lifting a lid by its edge; the tcp follows the lid's arc and ends pointing
+//! horizontally, away from the robot), lets go and withdraws; the lid, past vertical, falls
+//! open onto its stop at 110°. The box sits turned −45° in the task frame: turned 0°, the swing
+//! passed close to the arm's wrist singularity for object yaws near +30°, where the joint speed
+//! limits made the hand lag and lose the fin (about 2 % of poses); turned −45°, 600 of 600
+//! seeded poses succeeded.
 //!
 //! Tolerances (scenes/lid.xml): fin 12 mm thick, 40 mm wide, 24 mm tall; the open fingers
 //! leave 13.5 mm per side around it and close on it with about 2 N; hinge friction 0.01 N·m.

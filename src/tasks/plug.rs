@@ -1,10 +1,12 @@
 //! `plug`: the gripper holds a two-pin plug and inserts it into a socket that can slide
 //! compliantly on the table (as in the paper), then lets go and withdraws.
 //!
-//! Tolerances (scenes/plug.xml): pins 4 × 4 mm square, 15 mm long, 19 mm apart; holes
-//! 5 × 5 mm, 20 mm deep, so 0.5 mm clearance per side and no chamfer; the socket slides ±10 mm
-//! in x and y on 300 N/m springs with 8 N·s/m damping and 0.3 N friction. Success: both pin
-//! tips at least 10 mm deep inside their holes on the final, released state.
+//! Tolerances (scenes/plug.xml): round pins 4 mm in diameter with rounded tips (as on European
+//! plugs), 15 mm long, 19 mm apart; square holes 5 × 5 mm, 20 mm deep, no chamfer, so 0.5 mm
+//! clearance per side; the socket slides ±10 mm in x and y on 300 N/m springs with 8 N·s/m
+//! damping and 0.3 N friction, so a pin tip landing on a hole's edge pushes the socket into line
+//! (starts up to 2 mm off succeed, 5 mm off fail). Success: both pin tips at least 10 mm deep
+//! inside their holes on the final, released state.
 
 use crate::error::Result;
 use crate::tasks::conditions::{Condition, Names};
@@ -32,8 +34,8 @@ impl Task for Plug {
             grip: Some(Grip { opening: GRIP }),
             high_precision: true,
             tolerances: &[
-                ("pins", "4 × 4 mm square, 15 mm long, 19 mm apart"),
-                ("holes", "5 × 5 mm, 20 mm deep: 0.5 mm clearance per side, no chamfer"),
+                ("pins", "round, 4 mm diameter, rounded tips, 15 mm long, 19 mm apart"),
+                ("holes", "5 × 5 mm square, 20 mm deep, no chamfer: 0.5 mm clearance per side"),
                 ("socket compliance", "slides ±10 mm in x, y; 300 N/m, 8 N·s/m, 0.3 N friction"),
             ],
             success: "both pin tips ≥ 10 mm deep inside their holes after release",

@@ -3,9 +3,9 @@
 //! withdraws. The screw turns on a hinge with friction; the blade drives it only through contact
 //! with the walls of the head's slot.
 //!
-//! Tolerances (scenes/screwdriver.xml): blade 1.2 mm thick, 5 mm wide; slot 2 mm wide, 3 mm
-//! deep, 16 mm long, so 0.4 mm clearance per side and about 9° of free play before the blade
-//! bites; screw friction 0.05 N·m. The demo twists 100° so the screw turns about 90°. Success:
+//! Tolerances (scenes/screwdriver.xml): blade 1.2 mm thick (its tip edge rounded), 5 mm wide;
+//! slot 2 mm wide, 3 mm deep, 16 mm long, so 0.4 mm clearance per side and about 9° of free
+//! play before the blade bites; screw friction 0.05 N·m. The demo twists 100° so the screw turns about 90°. Success:
 //! screw turned ≥ 80° clockwise on the final state.
 
 use crate::error::Result;
@@ -34,7 +34,7 @@ impl Task for Screwdriver {
             grip: Some(Grip { opening: GRIP }),
             high_precision: true,
             tolerances: &[
-                ("blade", "1.2 mm thick, 5 mm wide"),
+                ("blade", "1.2 mm thick, 5 mm wide, tip edge rounded (r 0.6 mm)"),
                 ("slot", "2 mm wide, 3 mm deep, 16 mm long: 0.4 mm clearance per side (≈ 9° free play)"),
                 ("screw", "hinge with 0.05 N·m friction; driven only by blade–slot contact"),
             ],
