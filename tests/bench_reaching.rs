@@ -1,7 +1,8 @@
 //! A quick `bench reaching` end to end: one object, few trajectories, two poses; the four output
 //! files parse, hold every method, and the Oracle reveals only controller error.
 
-use c2f::bench::reaching::{run, Hooks, ReachingOptions};
+use c2f::bench::reaching::{run, ReachingOptions};
+use c2f::bench::Hooks;
 use c2f::config::Config;
 use c2f::estimate::Method;
 
@@ -21,8 +22,7 @@ fn quick_reaching_bench_writes_every_method() {
         out: dir.path().join("out"),
         cache: dir.path().join("cache"),
     };
-    let hooks = Hooks { stage: &|_| {}, episode: &|_, _| {}, collect: &|_| {}, epoch: &|_, _, _, _| {} };
-    let r = run(&cfg, &opts, &hooks).unwrap();
+    let r = run(&cfg, &opts, &Hooks::silent()).unwrap();
     assert_eq!(r.episodes.len(), 2 * 11);
     let out = dir.path().join("out");
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("reaching.json")).unwrap()).unwrap();

@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::bench::approach::{approach, correct, ApproachOptions, Predictor};
 use crate::bench::reaching::Finding;
+use crate::bench::Hooks;
 use crate::bench::report::{csv_field, write_atomic, Provenance};
 use crate::config::Config;
 use crate::error::{Error, Result};
@@ -195,17 +196,6 @@ pub struct ImitationReport {
     pub episodes: Vec<Episode>,
 }
 
-/// Progress hooks.
-pub struct Hooks<'a> {
-    /// Stage message.
-    pub stage: &'a (dyn Fn(&str) + Sync),
-    /// (done, total) episodes of the current task.
-    pub episode: &'a (dyn Fn(usize, usize) + Sync),
-    /// Trajectories collected (of the current dataset).
-    pub collect: &'a (dyn Fn(usize) + Sync),
-    /// Epoch progress (epoch, max, train, val).
-    pub epoch: &'a (dyn Fn(usize, usize, f64, f64) + Sync),
-}
 
 fn pose4(p: &Pose) -> [f64; 4] {
     let t = p.translation.vector;

@@ -7,3 +7,22 @@ pub mod figure;
 pub mod imitation;
 pub mod reaching;
 pub mod report;
+
+/// Progress hooks of a benchmark run (the command line draws bars with them; tests pass no-ops).
+pub struct Hooks<'a> {
+    /// A new stage starts ("mug: training f").
+    pub stage: &'a (dyn Fn(&str) + Sync),
+    /// Episodes done of the current batch: (done, total).
+    pub episode: &'a (dyn Fn(usize, usize) + Sync),
+    /// Trajectories collected of the current dataset.
+    pub collect: &'a (dyn Fn(usize) + Sync),
+    /// Training progress: (epoch, max epochs, train loss, validation loss).
+    pub epoch: &'a (dyn Fn(usize, usize, f64, f64) + Sync),
+}
+
+impl Hooks<'static> {
+    /// Hooks that report nothing.
+    pub fn silent() -> Hooks<'static> {
+        Hooks { stage: &|_| {}, episode: &|_, _| {}, collect: &|_| {}, epoch: &|_, _, _, _| {} }
+    }
+}

@@ -19,6 +19,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::bench::approach::{approach, ApproachOptions, Predictor};
+use crate::bench::Hooks;
 use crate::bench::report::{csv_field, write_atomic, Provenance};
 use crate::config::Config;
 use crate::error::{Error, Result};
@@ -196,17 +197,6 @@ struct Job {
     method: Method,
 }
 
-/// Progress hooks: stage messages and per-episode ticks.
-pub struct Hooks<'a> {
-    /// Stage message (e.g. "mug: training f").
-    pub stage: &'a (dyn Fn(&str) + Sync),
-    /// Called after each finished episode with (done, total).
-    pub episode: &'a (dyn Fn(usize, usize) + Sync),
-    /// Dataset / epoch progress.
-    pub collect: &'a (dyn Fn(usize) + Sync),
-    /// Epoch progress (epoch, max, train, val).
-    pub epoch: &'a (dyn Fn(usize, usize, f64, f64) + Sync),
-}
 
 /// Runs the bench and writes the four files into `opts.out`.
 pub fn run(cfg: &Config, opts: &ReachingOptions, hooks: &Hooks) -> Result<ReachingReport> {

@@ -4,7 +4,8 @@ use std::path::PathBuf;
 
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
-use crate::bench::reaching::{self, Hooks, ReachingOptions};
+use crate::bench::reaching::{self, ReachingOptions};
+use crate::bench::Hooks;
 use crate::config::Config;
 use crate::estimate::Method;
 
@@ -47,6 +48,40 @@ fn style() -> ProgressStyle {
         .progress_chars("=> ")
 }
 
+/// Runs `f` with progress bars: a stage line and one bar for trajectories, epochs or episodes.
+fn with_bars<R>(trajectories: u64, f: impl FnOnce(&Hooks) -> R) -> R {
+    let mp = MultiProgress::new();
+    let stage = mp.add(ProgressBar::new_spinner());
+    let work = mp.add(ProgressBar::new(0));
+    work.set_style(style());
+    let hooks = Hooks {
+        stage: &|s: &str| {
+            stage.set_message(s.to_string());
+            stage.tick();
+            work.set_position(0);
+        },
+        episode: &|d, n| {
+            work.set_length(n as u64);
+            work.set_message("episodes");
+            work.set_position(d as u64);
+        },
+        collect: &|k| {
+            work.set_length(trajectories);
+            work.set_message("trajectories");
+            work.set_position(k as u64);
+        },
+        epoch: &|e, m, tl, vl| {
+            work.set_length(m as u64);
+            work.set_message(format!("epochs (loss {tl:.3}/{vl:.3})"));
+            work.set_position(e as u64);
+        },
+    };
+    let r = f(&hooks);
+    stage.finish_and_clear();
+    work.finish_and_clear();
+    r
+}
+
 /// `c2f bench reaching`.
 pub fn reaching(mut cfg: Config, a: &ReachingArgs) -> anyhow::Result<()> {
     let mut poses = a.poses;
@@ -77,35 +112,7 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs) -> anyhow::Result<()> {
         out: a.out.clone(),
         cache: a.cache.clone().unwrap_or_else(crate::learn::dataset::default_cache_dir),
     };
-    let mp = MultiProgress::new();
-    let stage = mp.add(ProgressBar::new_spinner());
-    let work = mp.add(ProgressBar::new(0));
-    work.set_style(style());
-    let hooks = Hooks {
-        stage: &|s: &str| {
-            stage.set_message(s.to_string());
-            stage.tick();
-            work.set_position(0);
-        },
-        episode: &|d, n| {
-            work.set_length(n as u64);
-            work.set_message("approaches");
-            work.set_position(d as u64);
-        },
-        collect: &|k| {
-            work.set_length(cfg.collect.trajectories_d as u64);
-            work.set_message("trajectories");
-            work.set_position(k as u64);
-        },
-        epoch: &|e, m, tl, vl| {
-            work.set_length(m as u64);
-            work.set_message(format!("epochs (loss {tl:.3}/{vl:.3})"));
-            work.set_position(e as u64);
-        },
-    };
-    let r = reaching::run(&cfg, &opts, &hooks)?;
-    stage.finish_and_clear();
-    work.finish_and_clear();
+    let r = with_bars(cfg.collect.trajectories_d as u64, |hooks| reaching::run(&cfg, &opts, hooks))?;
     println!("{:24} {:>9} {:>9} {:>9} {:>9}", "method", "pos mm", "ori °", "paper mm", "paper °");
     for m in &r.methods {
         let p = r.paper.iter().find(|p| p.name == m.name);
@@ -182,36 +189,8 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs) -> anyhow::Result<()> {
         demos: a.demos.clone().unwrap_or_else(super::tasks::default_demo_dir),
         record: a.record.clone(),
     };
-    let mp = MultiProgress::new();
-    let stage = mp.add(ProgressBar::new_spinner());
-    let work = mp.add(ProgressBar::new(0));
-    work.set_style(style());
     let ntraj = cfg.collect.trajectories_d.max(cfg.collect.trajectories_e) as u64;
-    let hooks = imitation::Hooks {
-        stage: &|s: &str| {
-            stage.set_message(s.to_string());
-            stage.tick();
-            work.set_position(0);
-        },
-        episode: &|d, n| {
-            work.set_length(n as u64);
-            work.set_message("episodes");
-            work.set_position(d as u64);
-        },
-        collect: &|k| {
-            work.set_length(ntraj);
-            work.set_message("trajectories");
-            work.set_position(k as u64);
-        },
-        epoch: &|e, m, tl, vl| {
-            work.set_length(m as u64);
-            work.set_message(format!("epochs (loss {tl:.3}/{vl:.3})"));
-            work.set_position(e as u64);
-        },
-    };
-    let r = imitation::run(&cfg, &opts, &hooks)?;
-    stage.finish_and_clear();
-    work.finish_and_clear();
+    let r = with_bars(ntraj, |hooks| imitation::run(&cfg, &opts, hooks))?;
     print!("{:30}", "method");
     for t in &r.tasks {
         print!(" {:>11}", t);

@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# Regenerates every committed table and figure in results/ (each file records its own
+# provenance). Datasets and networks are cached in cache/, so a rerun with an unchanged
+# configuration only re-evaluates.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo run --release -- tasks-report
+cargo run --release -- bench reaching
+cargo run --release -- bench imitation
