@@ -8,6 +8,7 @@
 //! - [`tasks`]: the eight imitation tasks and seven reaching objects.
 //! - [`estimate`]: bottleneck estimators (pure math, no MuJoCo).
 //! - [`config`]: typed configuration with defaults, read from YAML.
+//! - [`files`]: atomic writes of everything the harness produces.
 //! - [`bench`]: the benchmarks that regenerate Tables I and II.
 //! - [`cli`]: the `c2f` command line.
 
@@ -16,6 +17,7 @@ pub mod cli;
 pub mod config;
 pub mod error;
 pub mod estimate;
+pub mod files;
 pub mod learn;
 pub mod sim;
 pub mod tasks;

@@ -9,7 +9,8 @@ use rand_chacha::ChaCha8Rng;
 
 use crate::error::Result;
 use crate::estimate::{Estimator, Pose2, Prediction, Sigma3, Uncertainty};
-use crate::learn::net::images_to_tensor;
+use crate::learn::net::{heights_to_tensor, images_to_tensor};
+use candle_core::Tensor;
 use crate::learn::train::Trained;
 use crate::learn::uncertainty::dropout_sigma;
 use crate::sim::motion::LineMove;
@@ -28,34 +29,49 @@ pub struct Predictor<'a> {
 /// A prediction in the tcp frame: T_EB (x, y, yaw).
 pub type Local = [f64; 3];
 
+fn to_local(row: &[f32]) -> Local {
+    [row[0] as f64, row[1] as f64, (row[2] as f64).atan2(row[3] as f64)]
+}
+
 impl Predictor<'_> {
-    /// f(I): T_EB (x, y in m, yaw in rad) for an image taken at tcp height `height` (m).
-    pub fn local(&self, image: &[u8], height: f64) -> Result<Local> {
+    /// Conv features of one image taken at tcp height `height` (m): computed once per image and
+    /// shared by the prediction and its MC-dropout samples.
+    fn features(&self, image: &[u8], height: f64) -> Result<Tensor> {
         let x = images_to_tensor(&[image], None)?;
-        let h = crate::learn::net::heights_to_tensor(&[height as f32])?;
+        let h = heights_to_tensor(&[height as f32])?;
         let net = &self.trained.net;
-        let p = net.predict(&x, if net.config().height_input { Some(&h) } else { None })?.to_vec2::<f32>()?;
-        let r = &p[0];
-        Ok([r[0] as f64, r[1] as f64, (r[2] as f64).atan2(r[3] as f64)])
+        Ok(net.features(&x, if net.config().height_input { Some(&h) } else { None }, false)?)
     }
 
-    /// σ of a local prediction from the chosen source (tcp frame: x, y, yaw).
-    pub fn local_sigma(&self, image: &[u8], height: f64, local: &Local, u: Uncertainty, rng: &mut ChaCha8Rng) -> Result<[f64; 3]> {
+    /// f(I): T_EB (x, y in m, yaw in rad) for an image taken at tcp height `height` (m).
+    pub fn local(&self, image: &[u8], height: f64) -> Result<Local> {
+        let p = self.trained.net.predict_features(&self.features(image, height)?)?.to_vec2::<f32>()?;
+        Ok(to_local(&p[0]))
+    }
+
+    /// f(I) and, if `u` asks for one, its σ (tcp frame: x, y, yaw) from the chosen source.
+    pub fn local_with_sigma(
+        &self,
+        image: &[u8],
+        height: f64,
+        u: Option<Uncertainty>,
+        rng: &mut ChaCha8Rng,
+    ) -> Result<(Local, Option<[f64; 3]>)> {
+        let feat = self.features(image, height)?;
+        let net = &self.trained.net;
+        let local = to_local(&net.predict_features(&feat)?.to_vec2::<f32>()?[0]);
         let v = &self.trained.info.val;
-        Ok(match u {
-            Uncertainty::Prior => [v.rms_x, v.rms_y, v.rms_yaw],
-            Uncertainty::Predicted => self.trained.predicted.sigma(&[*local])?[0],
-            Uncertainty::Dropout => {
-                let x = images_to_tensor(&[image], None)?;
-                let h = crate::learn::net::heights_to_tensor(&[height as f32])?;
-                let net = &self.trained.net;
-                let mc = net.predict_mc(&x, if net.config().height_input { Some(&h) } else { None }, self.mc_samples, rng)?;
+        let sigma = match u {
+            None => None,
+            Some(Uncertainty::Prior) => Some([v.rms_x, v.rms_y, v.rms_yaw]),
+            Some(Uncertainty::Predicted) => Some(self.trained.predicted.sigma(&[local])?[0]),
+            Some(Uncertainty::Dropout) => {
+                let mc = net.predict_mc_features(&feat, self.mc_samples, rng)?;
                 let rows = mc.squeeze(0)?.to_vec2::<f32>()?;
-                let s: Vec<[f64; 3]> =
-                    rows.iter().map(|r| [r[0] as f64, r[1] as f64, (r[2] as f64).atan2(r[3] as f64)]).collect();
-                dropout_sigma(&s)
+                Some(dropout_sigma(&rows.iter().map(|r| to_local(r)).collect::<Vec<_>>()))
             }
-        })
+        };
+        Ok((local, sigma))
     }
 }
 
@@ -147,14 +163,11 @@ pub fn approach(
             let need = estimator.needs_sigma();
             let p = if estimator.needs_prediction() {
                 cam.render_into(&mut world.data, &mut img)?;
-                let local = predictor.local(&img, tcp.translation.z)?;
+                let (local, sigma) = predictor.local_with_sigma(&img, tcp.translation.z, need, rng)?;
                 predictions += 1;
                 let pose = to_robot(&tcp, &local, h);
-                match need {
-                    Some(u) => {
-                        let s = predictor.local_sigma(&img, tcp.translation.z, &local, u, rng)?;
-                        Prediction::with_sigma(pose, sigma_to_robot(&tcp, &s))
-                    }
+                match sigma {
+                    Some(s) => Prediction::with_sigma(pose, sigma_to_robot(&tcp, &s)),
                     None => Prediction::new(pose),
                 }
             } else {

@@ -33,8 +33,8 @@ fn err<E: std::fmt::Display>(e: E) -> Error {
 /// Draws the grouped bar chart to `path` (PNG, written atomically).
 pub fn success_bars(r: &ImitationReport, path: &Path) -> Result<()> {
     register_font();
-    // The bitmap backend picks the format from the extension, so the temporary file ends in .png.
-    let tmp = path.with_extension("tmp.png");
+    // The bitmap backend picks the format from the extension; the temporary file keeps ".png".
+    let tmp = crate::files::temp_sibling(path);
     {
         let root = BitMapBackend::new(&tmp, (1200, 800)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
@@ -93,5 +93,5 @@ pub fn success_bars(r: &ImitationReport, path: &Path) -> Result<()> {
         }
         root.present().map_err(err)?;
     }
-    std::fs::rename(&tmp, path).map_err(Error::io("renaming into", path))
+    crate::files::commit(&tmp, path)
 }

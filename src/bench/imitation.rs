@@ -31,7 +31,7 @@ use crate::learn::collect::{load_or_collect, Setup};
 use crate::learn::dataset::{sha256_hex, Kind};
 use crate::learn::task_setup::TaskSetup;
 use crate::learn::train::{load_or_train, Trained};
-use crate::sim::pose::{vertical, wrap_angle, yaw_of, Pose};
+use crate::sim::pose::{reach_error, vertical, xyz_yaw, yaw_of};
 use crate::sim::{Camera, Image, World};
 use crate::tasks::demo::Demo;
 use crate::tasks::env::{ObjectPose, TaskEnv};
@@ -197,11 +197,6 @@ pub struct ImitationReport {
 }
 
 
-fn pose4(p: &Pose) -> [f64; 4] {
-    let t = p.translation.vector;
-    [t.x, t.y, t.z, yaw_of(&p.rotation)]
-}
-
 struct Nets {
     f: Trained,
     g: Trained,
@@ -336,7 +331,7 @@ fn run_one(
 ) -> Result<Episode> {
     let demo = &setup.demo;
     let truth = demo.bottleneck(object);
-    let tp = pose4(&truth);
+    let tp = xyz_yaw(&truth);
     let ts = &cfg.task_space;
     let start = vertical(ts.center_x, ts.center_y, ts.start_height, yaw_of(&demo.bottleneck_in_robot.rotation));
     env.reset(object, &start, demo.initial_gripper())?;
@@ -368,8 +363,8 @@ fn run_one(
         snap(&mut env.world, cam, &mut third, "correction")?;
     }
     let reached = env.world.tcp_pose();
-    let r = pose4(&reached);
-    let dx = [r[0] - tp[0], r[1] - tp[1], r[2] - tp[2]];
+    let r = xyz_yaw(&reached);
+    let (error_mm, error_h_mm, error_deg) = reach_error(&r, &tp);
     let outcome = finish_episode(env, demo, &EpisodeOptions::default());
     snap(&mut env.world, cam, &mut third, if outcome.success { "success" } else { "failure" })?;
     let mut reason = outcome.reason.clone();
@@ -386,9 +381,9 @@ fn run_one(
         object: [object.x, object.y, object.yaw],
         bottleneck: tp,
         start: r,
-        error_mm: (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]).sqrt() * 1e3,
-        error_h_mm: (dx[0] * dx[0] + dx[1] * dx[1]).sqrt() * 1e3,
-        error_deg: wrap_angle(r[3] - tp[3]).abs().to_degrees(),
+        error_mm,
+        error_h_mm,
+        error_deg,
         success: outcome.success,
         reason,
         metrics: outcome.metrics,
@@ -398,36 +393,33 @@ fn run_one(
 
 /// A PNG strip: one column per key moment, the third-person view above the wrist view.
 fn save_strip(path: &Path, frames: &[(String, Image, Image)]) -> Result<()> {
-    if frames.is_empty() {
-        return Ok(());
-    }
-    let (w, h) = (frames[0].1.width as u32, frames[0].1.height as u32);
-    let scale = (h / frames[0].2.height as u32).max(1);
-    let wh = frames[0].2.height as u32 * scale;
-    let mut img = image::RgbImage::new(w * frames.len() as u32, h + wh);
+    let Some((_, first_third, first_wrist)) = frames.first() else { return Ok(()) };
+    let (w, h) = (first_third.width, first_third.height);
+    let scale = (h / first_wrist.height).max(1);
+    let wh = first_wrist.height * scale;
+    let width = w * frames.len();
+    let mut strip = Image { width, height: h + wh, rgb: vec![0; width * (h + wh) * 3] };
+    let mut put = |x: usize, y: usize, px: &[u8]| {
+        let k = (y * width + x) * 3;
+        strip.rgb[k..k + 3].copy_from_slice(&px[..3]);
+    };
     for (i, (_, third, wrist)) in frames.iter().enumerate() {
         for y in 0..h {
             for x in 0..w {
-                let k = ((y * w + x) * 3) as usize;
-                img.put_pixel(i as u32 * w + x, y, image::Rgb([third.rgb[k], third.rgb[k + 1], third.rgb[k + 2]]));
+                let k = (y * w + x) * 3;
+                put(i * w + x, y, &third.rgb[k..]);
             }
         }
-        let ww = wrist.width as u32;
-        let off = (w.saturating_sub(ww * scale)) / 2;
+        let ww = wrist.width;
+        let off = w.saturating_sub(ww * scale) / 2;
         for y in 0..wh {
             for x in 0..(ww * scale).min(w) {
-                let k = (((y / scale) * ww + x / scale) * 3) as usize;
-                img.put_pixel(i as u32 * w + off + x, h + y, image::Rgb([wrist.rgb[k], wrist.rgb[k + 1], wrist.rgb[k + 2]]));
+                let k = ((y / scale) * ww + x / scale) * 3;
+                put(i * w + off + x, h + y, &wrist.rgb[k..]);
             }
         }
     }
-    if let Some(p) = path.parent() {
-        std::fs::create_dir_all(p).map_err(Error::io("creating", p))?;
-    }
-    let tmp = path.with_extension("png.tmp");
-    img.save_with_format(&tmp, image::ImageFormat::Png)
-        .map_err(|e| Error::Io { op: "writing", path: tmp.clone(), source: std::io::Error::other(e) })?;
-    std::fs::rename(&tmp, path).map_err(Error::io("renaming into", path))
+    strip.save_png(path)
 }
 
 fn row(name: &str, episodes: &[Episode], tasks: &[String]) -> MethodRow {

@@ -28,7 +28,7 @@ use crate::learn::collect::{load_or_collect, Setup};
 use crate::learn::dataset::Kind;
 use crate::learn::setups::ReachSetup;
 use crate::learn::train::{load_or_train, Trained};
-use crate::sim::pose::{vertical, wrap_angle, yaw_of, Pose};
+use crate::sim::pose::{reach_error, vertical, xyz_yaw, yaw_of, Pose};
 use crate::sim::{Camera, World};
 use crate::tasks::reach::{self, ReachObject};
 
@@ -170,11 +170,6 @@ pub struct ReachingReport {
     pub episodes: Vec<Episode>,
 }
 
-fn pose4(p: &Pose) -> [f64; 4] {
-    let t = p.translation.vector;
-    [t.x, t.y, t.z, yaw_of(&p.rotation)]
-}
-
 /// Seeded test poses of one object: (x, y, yaw) over the task space, yaw ±45° of training.
 pub fn test_poses(cfg: &Config, name: &str, n: usize, seed: u64, margin: f64) -> Vec<[f64; 3]> {
     let ts = &cfg.task_space;
@@ -235,7 +230,7 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, hooks: &Hooks) -> Result<Reachi
             name: name.clone(),
             dataset_samples: ds.len(),
             val_rms: [v.rms_x * 1e3, v.rms_y * 1e3, v.rms_yaw.to_degrees()],
-            bottleneck_object_frame: pose4(&b_obj),
+            bottleneck_object_frame: xyz_yaw(&b_obj),
         });
         setups.push((setup, b_obj));
         nets.push(tr);
@@ -335,7 +330,7 @@ fn run_episode(
     let prior = Sigma3::new(v.rms_x.max(1e-4), v.rms_y.max(1e-4), v.rms_yaw.max(1e-4));
     let mut est = job.method.build(prior);
     est.reset();
-    let tp = pose4(&truth);
+    let tp = xyz_yaw(&truth);
     est.set_truth(Pose2::new(tp[0], tp[1], tp[3]));
     let mut rng = ChaCha8Rng::seed_from_u64(crate::cli_seed(opts.seed, &format!("{}/{}/{}", setup.name(), job.pose, job.method.name())));
     let predictor = Predictor { trained, mc_samples: opts.mc_samples };
@@ -346,8 +341,8 @@ fn run_episode(
         bounds: ApproachOptions::bounds_around(ts, 0.1),
     };
     let r = approach(world, cam, &predictor, est.as_mut(), &opt, &mut rng)?;
-    let f = pose4(&r.tcp);
-    let dx = [f[0] - tp[0], f[1] - tp[1], f[2] - tp[2]];
+    let f = xyz_yaw(&r.tcp);
+    let (pos_mm, hpos_mm, ori_deg) = reach_error(&f, &tp);
     Ok(Episode {
         object: setup.name(),
         method: job.method.name().to_string(),
@@ -355,9 +350,9 @@ fn run_episode(
         object_pose: *pose,
         bottleneck: tp,
         final_tcp: f,
-        pos_mm: (dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2]).sqrt() * 1e3,
-        hpos_mm: (dx[0] * dx[0] + dx[1] * dx[1]).sqrt() * 1e3,
-        ori_deg: wrap_angle(f[3] - tp[3]).abs().to_degrees(),
+        pos_mm,
+        hpos_mm,
+        ori_deg,
         steps: r.steps,
         predictions: r.predictions,
     })

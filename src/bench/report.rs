@@ -1,11 +1,8 @@
 //! Shared pieces of the generated result files: provenance (command, git commit, seed,
 //! configuration, wall time), atomic writes, and small formatting helpers.
 
-use std::path::Path;
-
 use serde::{Deserialize, Serialize};
 
-use crate::error::{Error, Result};
 
 /// Where a result file came from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -118,15 +115,7 @@ impl Provenance {
     }
 }
 
-/// Writes a file atomically: a temporary sibling, then rename.
-pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
-    if let Some(p) = path.parent() {
-        std::fs::create_dir_all(p).map_err(Error::io("creating", p))?;
-    }
-    let tmp = path.with_extension(format!("{}.tmp", path.extension().and_then(|s| s.to_str()).unwrap_or("")));
-    std::fs::write(&tmp, contents).map_err(Error::io("writing", &tmp))?;
-    std::fs::rename(&tmp, path).map_err(Error::io("renaming into", path))
-}
+pub use crate::files::write_atomic;
 
 /// Escapes a string for a CSV field.
 pub fn csv_field(s: &str) -> String {

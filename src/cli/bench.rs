@@ -6,6 +6,7 @@ use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
 use crate::bench::reaching::{self, ReachingOptions};
 use crate::bench::Hooks;
+use crate::cli::LearnArgs;
 use crate::config::Config;
 use crate::estimate::Method;
 
@@ -22,24 +23,15 @@ pub struct ReachingArgs {
     /// Test poses per object (the paper: 5).
     #[arg(long, default_value_t = 5)]
     pub poses: usize,
-    /// Trajectories in D (the paper: 50).
-    #[arg(long)]
-    pub trajectories: Option<usize>,
     /// Comma-separated methods (default: all eleven), e.g. `oracle,filtering-prior`.
     #[arg(long, value_delimiter = ',')]
     pub methods: Option<Vec<String>>,
-    /// Seed of everything random in the run.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Smoke-run preset: 8 trajectories, 4 epochs, 2 poses.
-    #[arg(long)]
-    pub quick: bool,
     /// Output directory of reaching.{md,csv,tex,json}.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
-    /// Cache directory (default: $C2F_CACHE or ./cache).
-    #[arg(long)]
-    pub cache: Option<PathBuf>,
+    /// Seed, trajectories, --quick (here also at most 2 poses) and cache.
+    #[command(flatten)]
+    pub common: LearnArgs,
 }
 
 fn style() -> ProgressStyle {
@@ -84,15 +76,8 @@ fn with_bars<R>(trajectories: u64, f: impl FnOnce(&Hooks) -> R) -> R {
 
 /// `c2f bench reaching`.
 pub fn reaching(mut cfg: Config, a: &ReachingArgs) -> anyhow::Result<()> {
-    let mut poses = a.poses;
-    if a.quick {
-        super::learn::quick(&mut cfg);
-        poses = poses.min(2);
-    }
-    if let Some(n) = a.trajectories {
-        anyhow::ensure!(n > 0, "--trajectories must be at least 1 (got 0)");
-        cfg.collect.trajectories_d = n;
-    }
+    let cache = a.common.apply(&mut cfg)?;
+    let poses = if a.common.quick { a.poses.min(2) } else { a.poses };
     let objects = match (&a.objects, a.object_files.is_empty()) {
         (Some(o), _) => o.clone(),
         (None, true) => crate::tasks::reach::OBJECTS.iter().map(|s| s.to_string()).collect(),
@@ -106,11 +91,11 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs) -> anyhow::Result<()> {
         objects,
         object_files: a.object_files.clone(),
         poses,
-        seed: a.seed,
+        seed: a.common.seed,
         methods,
         mc_samples: 50,
         out: a.out.clone(),
-        cache: a.cache.clone().unwrap_or_else(crate::learn::dataset::default_cache_dir),
+        cache,
     };
     let r = with_bars(cfg.collect.trajectories_d as u64, |hooks| reaching::run(&cfg, &opts, hooks))?;
     println!("{:24} {:>9} {:>9} {:>9} {:>9}", "method", "pos mm", "ori °", "paper mm", "paper °");
@@ -143,15 +128,6 @@ pub struct ImitationArgs {
     /// Object poses per task (the paper: 20).
     #[arg(long, default_value_t = 20)]
     pub poses: usize,
-    /// Trajectories in each of D and E (the paper: 50).
-    #[arg(long)]
-    pub trajectories: Option<usize>,
-    /// Seed of everything random in the run.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Smoke-run preset: 8 trajectories, 4 epochs, 3 poses.
-    #[arg(long)]
-    pub quick: bool,
     /// Output directory of imitation.{md,csv,tex,json,png}.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
@@ -161,31 +137,23 @@ pub struct ImitationArgs {
     /// Directory of the demo files (default: assets/demos).
     #[arg(long)]
     pub demos: Option<PathBuf>,
-    /// Cache directory (default: $C2F_CACHE or ./cache).
-    #[arg(long)]
-    pub cache: Option<PathBuf>,
+    /// Seed, trajectories, --quick (here also at most 3 poses) and cache.
+    #[command(flatten)]
+    pub common: LearnArgs,
 }
 
 /// `c2f bench imitation`.
 pub fn imitation(mut cfg: Config, a: &ImitationArgs) -> anyhow::Result<()> {
     use crate::bench::imitation::{self, ImitationOptions};
-    let mut poses = a.poses;
-    if a.quick {
-        super::learn::quick(&mut cfg);
-        poses = poses.min(3);
-    }
-    if let Some(n) = a.trajectories {
-        anyhow::ensure!(n > 0, "--trajectories must be at least 1 (got 0)");
-        cfg.collect.trajectories_d = n;
-        cfg.collect.trajectories_e = n;
-    }
+    let cache = a.common.apply(&mut cfg)?;
+    let poses = if a.common.quick { a.poses.min(3) } else { a.poses };
     let opts = ImitationOptions {
         tasks: a.tasks.clone().unwrap_or_else(crate::tasks::names),
         poses,
-        seed: a.seed,
+        seed: a.common.seed,
         methods: vec![],
         out: a.out.clone(),
-        cache: a.cache.clone().unwrap_or_else(crate::learn::dataset::default_cache_dir),
+        cache,
         demos: a.demos.clone().unwrap_or_else(super::tasks::default_demo_dir),
         record: a.record.clone(),
     };

@@ -135,7 +135,8 @@ pub struct LearnArgs {
     /// Trajectories per dataset (overrides collect.trajectories_d and _e).
     #[arg(long)]
     pub trajectories: Option<usize>,
-    /// Smoke-run preset: at most 8 trajectories per dataset and 4 epochs.
+    /// Smoke-run preset: at most 8 trajectories per dataset and 4 epochs (`bench`: also at most 2
+    /// reaching / 3 imitation poses).
     #[arg(long)]
     pub quick: bool,
     /// Cache directory for datasets and networks (default: $C2F_CACHE or ./cache).

@@ -25,7 +25,7 @@ use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::learn::dataset::{Dataset, Kind, Sample};
 use crate::sim::motion::LineMove;
-use crate::sim::pose::{planar_in, vertical, vertical_part, yaw_of, Pose};
+use crate::sim::pose::{planar_in, vertical, vertical_part, xyz_yaw, yaw_of, Pose};
 use crate::sim::{Camera, World};
 
 /// Data-collection settings (the paper's values by default; half-widths of uniform ranges).
@@ -199,13 +199,12 @@ pub fn trajectory_poses(cfg: &Config, bottleneck: &Pose, kind: Kind, seed: u64, 
 pub fn label(tcp: &Pose, bottleneck: &Pose, trajectory: usize) -> Sample {
     let e = vertical_part(tcp);
     let (x, y, yaw) = planar_in(&e, bottleneck);
-    let t = tcp.translation.vector;
     Sample {
         x,
         y,
         yaw,
-        dz: t.z - bottleneck.translation.z,
-        tcp: [t.x, t.y, t.z, yaw_of(&tcp.rotation)],
+        dz: tcp.translation.z - bottleneck.translation.z,
+        tcp: xyz_yaw(tcp),
         trajectory: trajectory as f64,
     }
 }
@@ -302,6 +301,14 @@ pub fn collect(
 pub fn dataset_inputs(setup: &dyn Setup, cfg: &Config, kind: Kind, seed: u64) -> serde_json::Value {
     let b = setup.bottleneck();
     let t = b.translation.vector;
+    // The other dataset's trajectory count does not change this one.
+    let mut collect = serde_json::to_value(&cfg.collect).unwrap_or(serde_json::Value::Null);
+    if let Some(c) = collect.as_object_mut() {
+        c.remove(match kind {
+            Kind::D => "trajectories_e",
+            Kind::E => "trajectories_d",
+        });
+    }
     serde_json::json!({
         "kind": kind.name(),
         "scene": setup.name(),
@@ -309,7 +316,7 @@ pub fn dataset_inputs(setup: &dyn Setup, cfg: &Config, kind: Kind, seed: u64) ->
         "bottleneck": [t.x, t.y, t.z, yaw_of(&b.rotation)],
         "seed": seed,
         "trajectories": match kind { Kind::D => cfg.collect.trajectories_d, Kind::E => cfg.collect.trajectories_e },
-        "collect": cfg.collect,
+        "collect": collect,
         "sim": cfg.sim,
         "motion": cfg.motion,
         "ik": cfg.ik,

@@ -160,25 +160,12 @@ impl Dataset {
 
     /// Writes the dataset into `dir` atomically (a temporary sibling, then rename).
     pub fn save(&self, dir: &Path) -> Result<()> {
-        let parent = dir.parent().ok_or_else(|| Error::Invalid(format!("{} has no parent", dir.display())))?;
-        std::fs::create_dir_all(parent).map_err(Error::io("creating", parent))?;
-        let tmp = parent.join(format!(
-            ".{}.tmp-{}",
-            dir.file_name().and_then(|s| s.to_str()).unwrap_or("dataset"),
-            std::process::id()
-        ));
-        if tmp.exists() {
-            std::fs::remove_dir_all(&tmp).map_err(Error::io("removing", &tmp))?;
-        }
-        std::fs::create_dir_all(&tmp).map_err(Error::io("creating", &tmp))?;
-        write_file(&tmp.join("images.u8"), &self.images)?;
-        write_file(&tmp.join("labels.f64"), &labels_bytes(&self.samples))?;
-        let meta = serde_json::to_vec_pretty(&self.meta).map_err(|e| Error::Invalid(e.to_string()))?;
-        write_file(&tmp.join("meta.json"), &meta)?;
-        if dir.exists() {
-            std::fs::remove_dir_all(dir).map_err(Error::io("removing", dir))?;
-        }
-        std::fs::rename(&tmp, dir).map_err(Error::io("renaming into", dir))
+        crate::files::write_dir_atomic(dir, |tmp| {
+            write_file(&tmp.join("images.u8"), &self.images)?;
+            write_file(&tmp.join("labels.f64"), &labels_bytes(&self.samples))?;
+            let meta = serde_json::to_vec_pretty(&self.meta).map_err(|e| Error::Invalid(e.to_string()))?;
+            write_file(&tmp.join("meta.json"), &meta)
+        })
     }
 
     /// Loads and verifies a dataset; `Ok(None)` when it is absent, stale (another key) or

@@ -365,8 +365,12 @@ impl Net {
 
     /// Inference without dropout: `[n, 4]` = (x m, y m, sin θ, cos θ) (sin/cos not normalised).
     pub fn predict(&self, images: &Tensor, heights: Option<&Tensor>) -> Result<Tensor> {
-        let feat = self.features(images, heights, false)?;
-        self.to_pose(&self.head(&feat, None, false)?)
+        self.predict_features(&self.features(images, heights, false)?)
+    }
+
+    /// [`Net::predict`] from conv features already computed by [`Net::features`].
+    pub fn predict_features(&self, feat: &Tensor) -> Result<Tensor> {
+        self.to_pose(&self.head(feat, None, false)?)
     }
 
     /// MC dropout: `k` stochastic predictions per image, `[n, k, 4]` (units as [`Net::predict`]).
@@ -379,14 +383,18 @@ impl Net {
         k: usize,
         rng: &mut ChaCha8Rng,
     ) -> Result<Tensor> {
-        let feat = self.features(images, heights, false)?;
+        self.predict_mc_features(&self.features(images, heights, false)?, k, rng)
+    }
+
+    /// [`Net::predict_mc`] from conv features already computed by [`Net::features`].
+    pub fn predict_mc_features(&self, feat: &Tensor, k: usize, rng: &mut ChaCha8Rng) -> Result<Tensor> {
         // Dropout first acts after the first FC layer's ReLU: everything before is the same
         // for all k samples, so it runs once per image.
         let (w0, b0) = &self.fcs[0];
         let h1 = match self.conv_impl {
-            ConvImpl::Fast => linear(&feat, w0, b0, true, false)?,
+            ConvImpl::Fast => linear(feat, w0, b0, true, false)?,
             ConvImpl::Stock => Linear::new(w0.detach(), Some(b0.detach()))
-                .forward(&feat)?
+                .forward(feat)?
                 .relu()?,
         };
         let (n, f) = h1.dims2()?;

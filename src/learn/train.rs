@@ -375,21 +375,12 @@ pub fn model_dir(cache: &Path, scene: &str, role: &str, key: &str) -> PathBuf {
 impl Trained {
     /// Writes the network atomically into `dir`.
     pub fn save(&self, dir: &Path) -> Result<()> {
-        let parent = dir.parent().ok_or_else(|| Error::Invalid(format!("{} has no parent", dir.display())))?;
-        std::fs::create_dir_all(parent).map_err(Error::io("creating", parent))?;
-        let tmp = parent.join(format!(".{}.tmp-{}", dir.file_name().and_then(|s| s.to_str()).unwrap_or("net"), std::process::id()));
-        if tmp.exists() {
-            std::fs::remove_dir_all(&tmp).map_err(Error::io("removing", &tmp))?;
-        }
-        std::fs::create_dir_all(&tmp).map_err(Error::io("creating", &tmp))?;
-        self.net.save(tmp.join("weights.safetensors"))?;
-        self.predicted.save(&tmp.join("predicted.safetensors"))?;
-        let meta = serde_json::to_vec_pretty(&self.info).map_err(|e| Error::Invalid(e.to_string()))?;
-        std::fs::write(tmp.join("model.json"), meta).map_err(Error::io("writing", tmp.join("model.json")))?;
-        if dir.exists() {
-            std::fs::remove_dir_all(dir).map_err(Error::io("removing", dir))?;
-        }
-        std::fs::rename(&tmp, dir).map_err(Error::io("renaming into", dir))
+        crate::files::write_dir_atomic(dir, |tmp| {
+            self.net.save(tmp.join("weights.safetensors"))?;
+            self.predicted.save(&tmp.join("predicted.safetensors"))?;
+            let meta = serde_json::to_vec_pretty(&self.info).map_err(|e| Error::Invalid(e.to_string()))?;
+            std::fs::write(tmp.join("model.json"), meta).map_err(Error::io("writing", tmp.join("model.json")))
+        })
     }
 
     /// Loads a network saved by [`Trained::save`]; errors (for a rebuild) if anything is missing,

@@ -36,10 +36,10 @@ impl Image {
     pub fn save_png(&self, path: &Path) -> Result<()> {
         let buf = image::RgbImage::from_raw(self.width as u32, self.height as u32, self.rgb.clone())
             .ok_or_else(|| Error::Invalid("image buffer has the wrong size".into()))?;
-        let tmp = path.with_extension("png.tmp");
-        buf.save_with_format(&tmp, image::ImageFormat::Png)
-            .map_err(|e| Error::Io { op: "writing", path: tmp.clone(), source: std::io::Error::other(e) })?;
-        std::fs::rename(&tmp, path).map_err(Error::io("renaming into", path))
+        let mut png = std::io::Cursor::new(Vec::new());
+        buf.write_to(&mut png, image::ImageFormat::Png)
+            .map_err(|e| Error::Io { op: "encoding", path: path.to_path_buf(), source: std::io::Error::other(e) })?;
+        crate::files::write_atomic(path, png.get_ref())
     }
 
     /// Mean absolute per-byte difference to another image of the same size.

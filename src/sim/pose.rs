@@ -35,6 +35,20 @@ pub fn wrap_angle(a: f64) -> f64 {
     a
 }
 
+/// A pose as (x, y, z, yaw): the form result files record poses in.
+pub fn xyz_yaw(p: &Pose) -> [f64; 4] {
+    let t = p.translation.vector;
+    [t.x, t.y, t.z, yaw_of(&p.rotation)]
+}
+
+/// Error of a reached (x, y, z, yaw) against a true one: (3-D distance mm, horizontal
+/// distance mm, yaw difference degrees).
+pub fn reach_error(reached: &[f64; 4], truth: &[f64; 4]) -> (f64, f64, f64) {
+    let d = [reached[0] - truth[0], reached[1] - truth[1], reached[2] - truth[2]];
+    let h = d[0] * d[0] + d[1] * d[1];
+    ((h + d[2] * d[2]).sqrt() * 1e3, h.sqrt() * 1e3, wrap_angle(reached[3] - truth[3]).abs().to_degrees())
+}
+
 /// Angle of the rotation between two orientations, radians, in [0, π].
 pub fn angle_between(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
     a.angle_to(b)

@@ -216,12 +216,7 @@ impl Demo {
 
     /// Writes the demo file (atomically: a temporary file, then rename).
     pub fn save(&self, path: &Path, header: &str) -> Result<()> {
-        if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir).map_err(Error::io("creating", dir))?;
-        }
-        let tmp = path.with_extension("yaml.tmp");
-        std::fs::write(&tmp, self.to_yaml(header)).map_err(Error::io("writing", &tmp))?;
-        std::fs::rename(&tmp, path).map_err(Error::io("renaming into", path))
+        crate::files::write_atomic(path, self.to_yaml(header).as_bytes())
     }
 
     /// The gripper command at the start (the first twist's).

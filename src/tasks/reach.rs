@@ -27,7 +27,6 @@
 
 use std::f64::consts::FRAC_PI_4;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicU64, Ordering};
 
 use mujoco_rs::prelude::*;
 use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
@@ -287,7 +286,7 @@ impl ReachObject {
         let out_dir = std::env::temp_dir().join("c2f-reach");
         std::fs::create_dir_all(&out_dir).map_err(Error::io("creating", &out_dir))?;
         let wrapper = out_dir.join(format!("{}-{tag}.xml", sanitize(&stem)));
-        write_atomic(&wrapper, &xml)?;
+        crate::files::write_atomic(&wrapper, xml.as_bytes())?;
         let model = scene::load_file(&wrapper).map_err(|e| match e {
             Error::ModelLoad { message, .. } => Error::ModelLoad {
                 path: abs.clone(),
@@ -396,13 +395,6 @@ fn sanitize(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
 }
 
-fn write_atomic(path: &Path, text: &str) -> Result<()> {
-    static SERIAL: AtomicU64 = AtomicU64::new(0);
-    let n = SERIAL.fetch_add(1, Ordering::Relaxed);
-    let tmp = path.with_extension(format!("xml.{}-{n}.tmp", std::process::id()));
-    std::fs::write(&tmp, text).map_err(Error::io("writing", &tmp))?;
-    std::fs::rename(&tmp, path).map_err(Error::io("renaming into", path))
-}
 
 #[cfg(test)]
 mod tests {
