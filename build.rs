@@ -13,15 +13,14 @@ fn main() {
         Ok(d) => PathBuf::from(d),
         Err(_) => {
             let root = PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets CARGO_MANIFEST_DIR"));
-            let dir = std::env::var("C2F_MUJOCO_DIR").map(PathBuf::from).unwrap_or_else(|_| root.join("third_party/mujoco"));
+            let dir =
+                std::env::var("C2F_MUJOCO_DIR").map(PathBuf::from).unwrap_or_else(|_| root.join("third_party/mujoco"));
             let so = dir.join("lib/libmujoco.so.3.17.0");
             println!("cargo::rerun-if-changed={}", so.display());
             if !so.is_file() {
                 let py = std::env::var("PYTHON").unwrap_or_else(|_| "python3".into());
-                let status = Command::new(&py)
-                    .arg(root.join("scripts/fetch_mujoco.py"))
-                    .env("MUJOCO_LOCAL_DIR", &dir)
-                    .status();
+                let status =
+                    Command::new(&py).arg(root.join("scripts/fetch_mujoco.py")).env("MUJOCO_LOCAL_DIR", &dir).status();
                 match status {
                     Ok(s) if s.success() => {}
                     Ok(_) => panic!("fetching MuJoCo 3.17.0 failed (see the message above)"),

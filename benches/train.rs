@@ -13,8 +13,7 @@ use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use c2f::learn::net::{
-    heights_to_tensor, images_to_tensor, targets_to_tensor, AdamConfig, ConvImpl, Net, NetConfig,
-    Trainer, IMAGE_BYTES,
+    heights_to_tensor, images_to_tensor, targets_to_tensor, AdamConfig, ConvImpl, Net, NetConfig, Trainer, IMAGE_BYTES,
 };
 use candle_core::Tensor;
 use criterion::{Criterion, SamplingMode, Throughput};
@@ -31,9 +30,7 @@ fn timed(id: &str, iters: u64, mut f: impl FnMut()) -> Duration {
     }
     let d = t0.elapsed();
     if let Ok(mut s) = SAMPLES.lock() {
-        s.entry(id.to_string())
-            .or_default()
-            .push(d.as_secs_f64() / iters.max(1) as f64);
+        s.entry(id.to_string()).or_default().push(d.as_secs_f64() / iters.max(1) as f64);
     }
     d
 }
@@ -58,19 +55,12 @@ struct Batch {
 
 fn batch(n: usize, seed: u64) -> Batch {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let imgs: Vec<Vec<u8>> = (0..n)
-        .map(|_| (0..IMAGE_BYTES).map(|_| rng.gen()).collect())
-        .collect();
+    let imgs: Vec<Vec<u8>> = (0..n).map(|_| (0..IMAGE_BYTES).map(|_| rng.gen()).collect()).collect();
     let heights: Vec<f32> = (0..n).map(|_| rng.gen_range(0.05..0.5)).collect();
     let targets: Vec<[f32; 4]> = (0..n)
         .map(|_| {
             let th: f32 = rng.gen_range(-0.8..0.8);
-            [
-                rng.gen_range(-0.2..0.2),
-                rng.gen_range(-0.2..0.2),
-                th.sin(),
-                th.cos(),
-            ]
+            [rng.gen_range(-0.2..0.2), rng.gen_range(-0.2..0.2), th.sin(), th.cos()]
         })
         .collect();
     Batch {
@@ -151,10 +141,7 @@ fn bench_infer(c: &mut Criterion, quick: bool) {
                 g.bench_function(format!("mc{MC_K}_bs1/{wname}/{iname}"), |bch| {
                     bch.iter_custom(|iters| {
                         timed(&id, iters, || {
-                            black_box(
-                                net.predict_mc(&b1.x, Some(&b1.h), MC_K, &mut rng)
-                                    .expect("mc"),
-                            );
+                            black_box(net.predict_mc(&b1.x, Some(&b1.h), MC_K, &mut rng).expect("mc"));
                         })
                     })
                 });
@@ -187,26 +174,18 @@ fn summary() {
     for (label, key, n, jax) in rows {
         for ((w, _), jax) in widths().into_iter().zip(jax) {
             let (fid, sid) = (format!("{key}/{w}/fast"), format!("{key}/{w}/stock"));
-            let ratio = rate(&fid, n, median)
-                .zip(rate(&sid, n, median))
-                .map_or("-".into(), |(f, s)| format!("{:.2}×", f / s));
+            let ratio =
+                rate(&fid, n, median).zip(rate(&sid, n, median)).map_or("-".into(), |(f, s)| format!("{:.2}×", f / s));
             let vs = match (jax, rate(&fid, n, median), rate(&fid, n, best)) {
                 (Some(j), Some(m), Some(b)) => format!("{:.2}× [{:.2}×] (JAX {j})", m / j, b / j),
                 _ => "-".into(),
             };
-            println!(
-                "| {label} {w} | {} | {} | {ratio} | {vs} |",
-                cell(&fid, n),
-                cell(&sid, n)
-            );
+            println!("| {label} {w} | {} | {} | {ratio} | {vs} |", cell(&fid, n), cell(&sid, n));
         }
     }
     println!();
     for (w, _) in widths() {
-        if let (Some(mc), Some(one)) = (
-            median(&format!("mc50/{w}/fast")),
-            median(&format!("infer1/{w}/fast")),
-        ) {
+        if let (Some(mc), Some(one)) = (median(&format!("mc50/{w}/fast")), median(&format!("infer1/{w}/fast"))) {
             println!(
                 "- {w}: bs1 latency {:.3} ms; MC dropout K={MC_K}: {:.3} ms per image ({:.2}× one plain prediction)",
                 one * 1e3,

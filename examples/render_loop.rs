@@ -12,9 +12,14 @@ fn main() {
     let _ = vertical;
     let mut cam = Camera::wrist(w.model(), &w.arm, 64).expect("EGL");
     let mut buf = vec![0u8; 64 * 64 * 3];
-    for _ in 0..50 { cam.render_into(&mut w.data, &mut buf).expect("render"); }
+    for _ in 0..50 {
+        cam.render_into(&mut w.data, &mut buf).expect("render");
+    }
     let t = std::time::Instant::now();
     let mut n = 0;
-    while t.elapsed().as_secs_f64() < secs { cam.render_into(&mut w.data, &mut buf).expect("render"); n += 1; }
+    while t.elapsed().as_secs_f64() < secs {
+        cam.render_into(&mut w.data, &mut buf).expect("render");
+        n += 1;
+    }
     println!("{:.0} fps", n as f64 / t.elapsed().as_secs_f64());
 }

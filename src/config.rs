@@ -146,10 +146,8 @@ impl Config {
         let cfg: Config = if text.trim().is_empty() {
             Config::default()
         } else {
-            serde_yaml::from_str(text).map_err(|e| Error::Config {
-                source_name: source_name.to_string(),
-                message: e.to_string(),
-            })?
+            serde_yaml::from_str(text)
+                .map_err(|e| Error::Config { source_name: source_name.to_string(), message: e.to_string() })?
         };
         cfg.validate().map_err(|message| Error::Config { source_name: source_name.into(), message })?;
         Ok(cfg)
@@ -163,7 +161,11 @@ impl Config {
     /// Checks values that parse but make no sense.
     pub fn validate(&self) -> std::result::Result<(), String> {
         let pos = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 { Ok(()) } else { Err(format!("{name} must be > 0 (got {v})")) }
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(format!("{name} must be > 0 (got {v})"))
+            }
         };
         pos("sim.control_hz", self.sim.control_hz)?;
         pos("sim.timestep", self.sim.timestep)?;
@@ -179,7 +181,9 @@ impl Config {
         if self.camera.wrist_size == 0 || self.camera.wrist_size > 640 {
             return Err(format!("camera.wrist_size must be in 1..=640 (got {})", self.camera.wrist_size));
         }
-        if self.camera.scene_width == 0 || self.camera.scene_width > 640 || self.camera.scene_height == 0
+        if self.camera.scene_width == 0
+            || self.camera.scene_width > 640
+            || self.camera.scene_height == 0
             || self.camera.scene_height > 480
         {
             return Err("camera.scene_width/scene_height must be within 640×480 (the scenes' offscreen buffer)".into());

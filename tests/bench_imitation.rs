@@ -25,7 +25,8 @@ fn table(out: &Path) -> Vec<(String, Vec<(String, f64)>)> {
         .unwrap()
         .iter()
         .map(|m| {
-            let cells = m["success_pct"].as_object().unwrap().iter().map(|(k, v)| (k.clone(), v.as_f64().unwrap())).collect();
+            let cells =
+                m["success_pct"].as_object().unwrap().iter().map(|(k, v)| (k.clone(), v.as_f64().unwrap())).collect();
             (m["name"].as_str().unwrap().to_string(), cells)
         })
         .collect()
@@ -38,7 +39,11 @@ fn count_episodes(cache: &Path) -> usize {
                 rd.filter_map(|e| e.ok())
                     .map(|e| {
                         let p = e.path();
-                        if p.is_dir() { walk(&p) } else { usize::from(p.extension().is_some_and(|x| x == "json")) }
+                        if p.is_dir() {
+                            walk(&p)
+                        } else {
+                            usize::from(p.extension().is_some_and(|x| x == "json"))
+                        }
                     })
                     .sum()
             })

@@ -10,12 +10,8 @@
 //! pool built from `reshape` + `max` (whose backward is the true argmax gradient), and check
 //! separately that candle's `max_pool2d` gives exactly ¼ of ours.
 
-use c2f::learn::conv::{
-    conv3x3_block, conv3x3_block_no_grad, conv_trunk, linear, max_pool2x2, BlockOptions,
-};
-use c2f::learn::net::{
-    heights_to_tensor, images_to_tensor, targets_to_tensor, ConvImpl, Net, NetConfig, IMAGE_BYTES,
-};
+use c2f::learn::conv::{conv3x3_block, conv3x3_block_no_grad, conv_trunk, linear, max_pool2x2, BlockOptions};
+use c2f::learn::net::{heights_to_tensor, images_to_tensor, targets_to_tensor, ConvImpl, Net, NetConfig, IMAGE_BYTES};
 use candle_core::{Device, Tensor, Var, D};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -32,52 +28,32 @@ fn assert_close(what: &str, got: &Tensor, want: &Tensor) {
     let w = want.flatten_all().unwrap().to_vec1::<f32>().unwrap();
     let scale = w.iter().fold(0f32, |m, v| m.max(v.abs()));
     let tol = 1e-4 * (1.0 + scale);
-    let (i, err) = g
-        .iter()
-        .zip(&w)
-        .map(|(a, b)| (a - b).abs())
-        .enumerate()
-        .fold(
-            (0, 0f32),
-            |(bi, be), (i, e)| if e > be { (i, e) } else { (bi, be) },
-        );
-    assert!(
-        err <= tol,
-        "{what}: max error {err} at {i} (got {}, want {}), tolerance {tol}",
-        g[i],
-        w[i]
-    );
+    let (i, err) = g.iter().zip(&w).map(|(a, b)| (a - b).abs()).enumerate().fold((0, 0f32), |(bi, be), (i, e)| {
+        if e > be {
+            (i, e)
+        } else {
+            (bi, be)
+        }
+    });
+    assert!(err <= tol, "{what}: max error {err} at {i} (got {}, want {}), tolerance {tol}", g[i], w[i]);
 }
 
 /// NCHW 2×2 max-pool with a correct (argmax) gradient.
 fn ref_pool_nchw(x: &Tensor) -> Tensor {
     let (n, c, h, w) = x.dims4().unwrap();
-    x.reshape((n, c, h / 2, 2, w / 2, 2))
-        .unwrap()
-        .max(5)
-        .unwrap()
-        .max(3)
-        .unwrap()
+    x.reshape((n, c, h / 2, 2, w / 2, 2)).unwrap().max(5).unwrap().max(3).unwrap()
 }
 
 /// Stock reference of the block on NHWC input: permute → candle conv2d → bias → relu → pool.
 fn ref_block(x: &Tensor, w: &Tensor, b: &Tensor, opts: BlockOptions, candle_pool: bool) -> Tensor {
     let xn = x.permute((0, 3, 1, 2)).unwrap();
     let cout = b.dims1().unwrap();
-    let mut y = xn
-        .conv2d(w, 1, 1, 1, 1)
-        .unwrap()
-        .broadcast_add(&b.reshape((1, cout, 1, 1)).unwrap())
-        .unwrap();
+    let mut y = xn.conv2d(w, 1, 1, 1, 1).unwrap().broadcast_add(&b.reshape((1, cout, 1, 1)).unwrap()).unwrap();
     if opts.relu {
         y = y.relu().unwrap();
     }
     if opts.pool {
-        y = if candle_pool {
-            y.max_pool2d(2).unwrap()
-        } else {
-            ref_pool_nchw(&y)
-        };
+        y = if candle_pool { y.max_pool2d(2).unwrap() } else { ref_pool_nchw(&y) };
     }
     y.permute((0, 2, 3, 1)).unwrap()
 }
@@ -101,28 +77,14 @@ fn grads_of(
     )
 }
 
-fn check_block(
-    n: usize,
-    h: usize,
-    wd: usize,
-    cin: usize,
-    cout: usize,
-    opts: BlockOptions,
-    seed: u64,
-) {
+fn check_block(n: usize, h: usize, wd: usize, cin: usize, cout: usize, opts: BlockOptions, seed: u64) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let x = Var::from_tensor(&rand_tensor(&mut rng, &[n, h, wd, cin], 1.0)).unwrap();
     let w = Var::from_tensor(&rand_tensor(&mut rng, &[cout, cin, 3, 3], 0.5)).unwrap();
     let b = Var::from_tensor(&rand_tensor(&mut rng, &[cout], 0.3)).unwrap();
     let (oh, ow) = if opts.pool { (h / 2, wd / 2) } else { (h, wd) };
     let r = rand_tensor(&mut rng, &[n, oh, ow, cout], 1.0);
-    let fast = grads_of(
-        |x, w, b| conv3x3_block(x, w, b, opts).unwrap(),
-        &x,
-        &w,
-        &b,
-        &r,
-    );
+    let fast = grads_of(|x, w, b| conv3x3_block(x, w, b, opts).unwrap(), &x, &w, &b, &r);
     let refr = grads_of(|x, w, b| ref_block(x, w, b, opts, false), &x, &w, &b, &r);
     let tag = format!("n{n} {h}x{wd} {cin}->{cout} {opts:?}");
     assert_close(&format!("{tag} forward"), &fast.0, &refr.0);
@@ -135,21 +97,12 @@ fn check_block(
 
 #[test]
 fn block_matches_stock_on_network_shapes() {
-    let all = BlockOptions {
-        relu: true,
-        pool: true,
-    };
+    let all = BlockOptions { relu: true, pool: true };
     // base 16/32/32/64 and wide 32/64/64/128, batch 4 (uneven split is tested below)
-    for (i, (side, cin, cout)) in [(64, 3, 16), (32, 16, 32), (16, 32, 32), (8, 32, 64)]
-        .into_iter()
-        .enumerate()
-    {
+    for (i, (side, cin, cout)) in [(64, 3, 16), (32, 16, 32), (16, 32, 32), (8, 32, 64)].into_iter().enumerate() {
         check_block(4, side, side, cin, cout, all, 10 + i as u64);
     }
-    for (i, (side, cin, cout)) in [(64, 3, 32), (32, 32, 64), (16, 64, 64), (8, 64, 128)]
-        .into_iter()
-        .enumerate()
-    {
+    for (i, (side, cin, cout)) in [(64, 3, 32), (32, 32, 64), (16, 64, 64), (8, 64, 128)].into_iter().enumerate() {
         check_block(2, side, side, cin, cout, all, 20 + i as u64);
     }
 }
@@ -157,22 +110,10 @@ fn block_matches_stock_on_network_shapes() {
 #[test]
 fn block_matches_stock_on_odd_shapes_and_options() {
     for (k, opts) in [
-        BlockOptions {
-            relu: true,
-            pool: true,
-        },
-        BlockOptions {
-            relu: false,
-            pool: true,
-        },
-        BlockOptions {
-            relu: true,
-            pool: false,
-        },
-        BlockOptions {
-            relu: false,
-            pool: false,
-        },
+        BlockOptions { relu: true, pool: true },
+        BlockOptions { relu: false, pool: true },
+        BlockOptions { relu: true, pool: false },
+        BlockOptions { relu: false, pool: false },
     ]
     .into_iter()
     .enumerate()
@@ -195,16 +136,10 @@ fn check_trunk(n: usize, side: usize, chans: &[usize], seed: u64) {
         let b = Var::from_tensor(&rand_tensor(&mut rng, &[c[1]], 0.1)).unwrap();
         vars.push((w, b));
     }
-    let layers: Vec<(Tensor, Tensor)> = vars
-        .iter()
-        .map(|(w, b)| (w.as_tensor().clone(), b.as_tensor().clone()))
-        .collect();
+    let layers: Vec<(Tensor, Tensor)> =
+        vars.iter().map(|(w, b)| (w.as_tensor().clone(), b.as_tensor().clone())).collect();
     let out_side = side >> (chans.len() - 1);
-    let r = rand_tensor(
-        &mut rng,
-        &[n, out_side, out_side, chans[chans.len() - 1]],
-        1.0,
-    );
+    let r = rand_tensor(&mut rng, &[n, out_side, out_side, chans[chans.len() - 1]], 1.0);
     let fast = conv_trunk(x.as_tensor(), &layers, true).unwrap();
     let mut refr = x.as_tensor().clone();
     for (w, b) in &layers {
@@ -216,22 +151,10 @@ fn check_trunk(n: usize, side: usize, chans: &[usize], seed: u64) {
     assert_close(&format!("{tag} forward (no grad)"), &no_grad, &refr);
     let gf = (&fast * &r).unwrap().sum_all().unwrap().backward().unwrap();
     let gr = (&refr * &r).unwrap().sum_all().unwrap().backward().unwrap();
-    assert_close(
-        &format!("{tag} d/dx"),
-        gf.get(x.as_tensor()).unwrap(),
-        gr.get(x.as_tensor()).unwrap(),
-    );
+    assert_close(&format!("{tag} d/dx"), gf.get(x.as_tensor()).unwrap(), gr.get(x.as_tensor()).unwrap());
     for (i, (w, b)) in layers.iter().enumerate() {
-        assert_close(
-            &format!("{tag} d/dw{i}"),
-            gf.get(w).unwrap(),
-            gr.get(w).unwrap(),
-        );
-        assert_close(
-            &format!("{tag} d/db{i}"),
-            gf.get(b).unwrap(),
-            gr.get(b).unwrap(),
-        );
+        assert_close(&format!("{tag} d/dw{i}"), gf.get(w).unwrap(), gr.get(w).unwrap());
+        assert_close(&format!("{tag} d/db{i}"), gf.get(b).unwrap(), gr.get(b).unwrap());
     }
 }
 
@@ -246,28 +169,17 @@ fn trunk_matches_stock_chain() {
 #[test]
 fn linear_matches_candle_nn() {
     use candle_core::Module;
-    for (k, (m, kin, n)) in [(32, 1025, 256), (5, 7, 3), (1, 64, 4), (50, 256, 128)]
-        .into_iter()
-        .enumerate()
-    {
+    for (k, (m, kin, n)) in [(32, 1025, 256), (5, 7, 3), (1, 64, 4), (50, 256, 128)].into_iter().enumerate() {
         for relu in [false, true] {
             let mut rng = ChaCha8Rng::seed_from_u64(80 + k as u64);
             let x = Var::from_tensor(&rand_tensor(&mut rng, &[m, kin], 1.0)).unwrap();
             let w = Var::from_tensor(&rand_tensor(&mut rng, &[n, kin], 0.2)).unwrap();
             let b = Var::from_tensor(&rand_tensor(&mut rng, &[n], 0.2)).unwrap();
             let r = rand_tensor(&mut rng, &[m, n], 1.0);
-            let fast = grads_of(
-                |x, w, b| linear(x, w, b, relu, true).unwrap(),
-                &x,
-                &w,
-                &b,
-                &r,
-            );
+            let fast = grads_of(|x, w, b| linear(x, w, b, relu, true).unwrap(), &x, &w, &b, &r);
             let stock = grads_of(
                 |x, w, b| {
-                    let y = candle_nn::Linear::new(w.clone(), Some(b.clone()))
-                        .forward(x)
-                        .unwrap();
+                    let y = candle_nn::Linear::new(w.clone(), Some(b.clone())).forward(x).unwrap();
                     if relu {
                         y.relu().unwrap()
                     } else {
@@ -309,16 +221,8 @@ fn max_pool_matches_reference_and_candle_is_quarter() {
         assert_close("pool forward", &ours, &y);
         let g = (&y * &r).unwrap().sum_all().unwrap().backward().unwrap();
         let g = g.get(x.as_tensor()).unwrap();
-        let g = if candle_pool {
-            (g * 4.0).unwrap()
-        } else {
-            g.clone()
-        };
-        assert_close(
-            &format!("pool grad (candle max_pool2d ×4: {candle_pool})"),
-            g_ours,
-            &g,
-        );
+        let g = if candle_pool { (g * 4.0).unwrap() } else { g.clone() };
+        assert_close(&format!("pool grad (candle max_pool2d ×4: {candle_pool})"), g_ours, &g);
     }
 }
 
@@ -326,9 +230,7 @@ fn max_pool_matches_reference_and_candle_is_quarter() {
 fn whole_net_fast_matches_stock() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let n = 5;
-    let imgs: Vec<Vec<u8>> = (0..n)
-        .map(|_| (0..IMAGE_BYTES).map(|_| rng.gen()).collect())
-        .collect();
+    let imgs: Vec<Vec<u8>> = (0..n).map(|_| (0..IMAGE_BYTES).map(|_| rng.gen()).collect()).collect();
     let x = images_to_tensor(&imgs, Some((0.1, &mut rng))).unwrap();
     let h = heights_to_tensor(&[0.1, 0.2, 0.3, 0.15, 0.25]).unwrap();
     let t: Vec<[f32; 4]> = (0..n).map(|i| [0.03 * i as f32, -0.05, 0.6, 0.8]).collect();
@@ -336,9 +238,7 @@ fn whole_net_fast_matches_stock() {
     for cfg in [NetConfig::default(), NetConfig::wide()] {
         let mut net = Net::new(cfg.clone(), ConvImpl::Fast, 3).unwrap();
         let run = |net: &Net| {
-            let raw = net
-                .forward(&x, Some(&h), Some(&mut ChaCha8Rng::seed_from_u64(9)))
-                .unwrap();
+            let raw = net.forward(&x, Some(&h), Some(&mut ChaCha8Rng::seed_from_u64(9))).unwrap();
             let loss = net.loss(&raw, &t).unwrap();
             (raw, loss.clone(), loss.backward().unwrap())
         };
@@ -352,10 +252,7 @@ fn whole_net_fast_matches_stock() {
             let gf = g_f.get(var.as_tensor()).unwrap();
             let gs = g_s.get(var.as_tensor()).unwrap();
             // conv layer i sits before 4 − i pools; candle's max_pool2d scales by ¼ each
-            let gs = match name
-                .strip_prefix("conv")
-                .and_then(|s| s[..1].parse::<i32>().ok())
-            {
+            let gs = match name.strip_prefix("conv").and_then(|s| s[..1].parse::<i32>().ok()) {
                 Some(i) => (gs * 4f64.powi(4 - i)).unwrap(),
                 None => gs.clone(),
             };

@@ -60,7 +60,12 @@ fn labels_agree_with_geometry() {
                 assert!(s.dz.abs() < 1e-3, "E sample off the bottleneck height by {} m", s.dz);
             }
         }
-        assert!(worst.0 < 1e-4 && worst.1.to_degrees() < 0.01, "{kind:?}: {:.5} mm, {:.5}°", worst.0 * 1e3, worst.1.to_degrees());
+        assert!(
+            worst.0 < 1e-4 && worst.1.to_degrees() < 0.01,
+            "{kind:?}: {:.5} mm, {:.5}°",
+            worst.0 * 1e3,
+            worst.1.to_degrees()
+        );
         // Images are real renders, not blank.
         let img = ds.image(0);
         let mean = img.iter().map(|&v| v as f64).sum::<f64>() / img.len() as f64;

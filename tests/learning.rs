@@ -25,7 +25,12 @@ fn quick_training_learns_the_bottleneck() {
         v.near_rms[0] * 1e3,
         v.near_rms[1] * 1e3
     );
-    assert!(v.mean_pos < 0.3 * v.label_std_pos, "f did not learn: {:.1} mm vs label std {:.1} mm", v.mean_pos * 1e3, v.label_std_pos * 1e3);
+    assert!(
+        v.mean_pos < 0.3 * v.label_std_pos,
+        "f did not learn: {:.1} mm vs label std {:.1} mm",
+        v.mean_pos * 1e3,
+        v.label_std_pos * 1e3
+    );
     // The uncertainty models exist and are sane.
     assert!(v.rms_x > 0.0 && v.rms_yaw > 0.0);
     let s = t.predicted.sigma(&[[0.0, 0.0, 0.0]]).unwrap();

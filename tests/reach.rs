@@ -76,7 +76,11 @@ fn bottleneck_is_above_the_top_over_the_footprint_and_seeded() {
             let b = reach::artificial_bottleneck(&w, seed).unwrap();
             let t = b.translation.vector;
             assert!(ext.footprint.contains(t.x, t.y), "{name} seed {seed}: ({:.3}, {:.3}) off the footprint", t.x, t.y);
-            assert!(t.z >= ext.top + CLEARANCE - 1e-12, "{name} seed {seed}: only {:.1} mm above the top", (t.z - ext.top) * 1e3);
+            assert!(
+                t.z >= ext.top + CLEARANCE - 1e-12,
+                "{name} seed {seed}: only {:.1} mm above the top",
+                (t.z - ext.top) * 1e3
+            );
             assert!(t.z <= ext.top + CLEARANCE + HEIGHT_SPREAD + 1e-12, "{name} seed {seed}");
             // Vertical (tcp z straight down) with a yaw inside ±45°.
             let z = b.rotation * nalgebra::Vector3::z();
@@ -112,7 +116,9 @@ fn object_pose_round_trips_and_carries_the_bottleneck() {
     // reset() puts the object back at its training pose.
     reach::set_object_pose(&mut w, 0.5, 0.1, 0.3).unwrap();
     w.reset();
-    assert!((reach::object_pose(&w).unwrap().translation.vector - nalgebra::Vector3::new(0.6, 0.0, 0.0)).norm() < 1e-12);
+    assert!(
+        (reach::object_pose(&w).unwrap().translation.vector - nalgebra::Vector3::new(0.6, 0.0, 0.0)).norm() < 1e-12
+    );
 }
 
 #[test]
@@ -120,7 +126,9 @@ fn bottleneck_is_reachable_at_the_edges_of_the_test_range() {
     // Object yaw ±45° (the 90° test range) plus bottleneck yaw ±45°: the arm must reach it.
     for name in OBJECTS {
         let mut w = world(name);
-        for (x, y, yaw) in [(0.4, -0.2, -YAW_RANGE), (0.8, 0.2, YAW_RANGE), (0.4, 0.2, YAW_RANGE), (0.8, -0.2, -YAW_RANGE)] {
+        for (x, y, yaw) in
+            [(0.4, -0.2, -YAW_RANGE), (0.8, 0.2, YAW_RANGE), (0.4, 0.2, YAW_RANGE), (0.8, -0.2, -YAW_RANGE)]
+        {
             reach::set_object_pose(&mut w, x, y, yaw).unwrap();
             for seed in 0..4 {
                 let b = reach::bottleneck_in_world(&w, seed).unwrap();
@@ -224,7 +232,10 @@ fn bad_object_files_are_clear_errors() {
     let e = ReachObject::from_object_file(&dir.path().join("nope.xml")).expect_err("must fail").to_string();
     assert!(e.contains("nope.xml"), "{e}");
     // Malformed XML: MuJoCo's message and the user's path.
-    let p = write("broken.xml", "<mujoco><worldbody><body name='object' mocap='true'><geom type='sphere' size='0.05'/></body></worldbody>");
+    let p = write(
+        "broken.xml",
+        "<mujoco><worldbody><body name='object' mocap='true'><geom type='sphere' size='0.05'/></body></worldbody>",
+    );
     let e = ReachObject::from_object_file(&p).expect_err("must fail");
     assert!(matches!(e, Error::ModelLoad { .. }), "{e:?}");
     let s = e.to_string();
@@ -238,15 +249,24 @@ fn bad_object_files_are_clear_errors() {
     let s = ReachObject::from_object_file(&p).expect_err("must fail").to_string();
     assert!(s.contains("notex.xml") && s.contains("missing.png"), "{s}");
     // No body named object.
-    let p = write("noobj.xml", r#"<mujoco><worldbody><body name="thing" mocap="true"><geom type="sphere" size="0.05"/></body></worldbody></mujoco>"#);
+    let p = write(
+        "noobj.xml",
+        r#"<mujoco><worldbody><body name="thing" mocap="true"><geom type="sphere" size="0.05"/></body></worldbody></mujoco>"#,
+    );
     let s = ReachObject::from_object_file(&p).expect_err("must fail").to_string();
     assert!(s.contains("noobj.xml") && s.contains("object"), "{s}");
     // Not a mocap body.
-    let p = write("free.xml", r#"<mujoco><worldbody><body name="object" pos="0.6 0 0.05"><geom type="sphere" size="0.05"/></body></worldbody></mujoco>"#);
+    let p = write(
+        "free.xml",
+        r#"<mujoco><worldbody><body name="object" pos="0.6 0 0.05"><geom type="sphere" size="0.05"/></body></worldbody></mujoco>"#,
+    );
     let s = ReachObject::from_object_file(&p).expect_err("must fail").to_string();
     assert!(s.contains("free.xml") && s.contains("mocap"), "{s}");
     // A name clash with the arena.
-    let p = write("clash.xml", r#"<mujoco><worldbody><body name="object" mocap="true"><geom name="table" type="sphere" size="0.05"/></body></worldbody></mujoco>"#);
+    let p = write(
+        "clash.xml",
+        r#"<mujoco><worldbody><body name="object" mocap="true"><geom name="table" type="sphere" size="0.05"/></body></worldbody></mujoco>"#,
+    );
     let s = ReachObject::from_object_file(&p).expect_err("must fail").to_string();
     assert!(s.contains("clash.xml") && s.contains("table"), "{s}");
     eprintln!("{s}");
@@ -273,7 +293,8 @@ fn paste(sheet: &mut image::RgbImage, img: &Image, k: u32, x0: u32, y0: u32) {
 fn contact_sheet() {
     let (k, gap) = (3u32, 4u32);
     let tile = 64 * k + gap;
-    let mut sheet = image::RgbImage::from_pixel(tile * OBJECTS.len() as u32 + gap, tile * 4 + gap, image::Rgb([255, 255, 255]));
+    let mut sheet =
+        image::RgbImage::from_pixel(tile * OBJECTS.len() as u32 + gap, tile * 4 + gap, image::Rgb([255, 255, 255]));
     let cfg = Config::default();
     let ts = &cfg.task_space;
     let start = vertical(ts.center_x, ts.center_y, ts.start_height, 0.0);

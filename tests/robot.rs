@@ -81,7 +81,7 @@ fn first_axiom_twist_replay_is_invariant_to_start_pose() {
     }
     let stream: Vec<Twist> = poses.windows(2).map(|p| Twist::between(&p[0], &p[1], dt, 0.04)).collect();
     assert_eq!(stream.len(), 90); // 3 s at 30 Hz
-    // Replay from A and from A' shifted by (12, −9) cm and rotated 40° about the vertical.
+                                  // Replay from A and from A' shifted by (12, −9) cm and rotated 40° about the vertical.
     let b = vertical(0.67, 0.04, 0.25, 0.2 + 40f64.to_radians());
     let ra = run_stream(&mut w, &a, &stream);
     let rb = run_stream(&mut w, &b, &stream);
@@ -92,7 +92,12 @@ fn first_axiom_twist_replay_is_invariant_to_start_pose() {
         rot = rot.max(pa.rotation.angle_to(&pb.rotation));
     }
     let travelled = (ra[45].translation.vector - ra[0].translation.vector).norm();
-    eprintln!("drift {:.4} mm, {:.4}°, path reaches {:.1} cm from start", drift * 1e3, rot.to_degrees(), travelled * 100.0);
+    eprintln!(
+        "drift {:.4} mm, {:.4}°, path reaches {:.1} cm from start",
+        drift * 1e3,
+        rot.to_degrees(),
+        travelled * 100.0
+    );
     assert!(travelled > 0.05, "the stream must actually move the arm");
     assert!(drift <= 1e-3, "replays differ by {:.3} mm in the start frame", drift * 1e3);
 }
@@ -119,7 +124,10 @@ fn unknown_scene_lists_the_available_names() {
     let e = World::load("no-such-scene", &Config::default()).err().expect("must fail");
     let s = e.to_string();
     assert!(s.contains("no-such-scene") && s.contains("arm"), "{s}");
-    let out = Command::new(env!("CARGO_BIN_EXE_c2f")).args(["render", "--out", "/tmp/c2f-x", "--scene", "nope"]).output().unwrap();
+    let out = Command::new(env!("CARGO_BIN_EXE_c2f"))
+        .args(["render", "--out", "/tmp/c2f-x", "--scene", "nope"])
+        .output()
+        .unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("unknown scene 'nope'") && err.contains("arm"), "{err}");
@@ -148,7 +156,8 @@ fn bad_config_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let f = dir.path().join("c.yaml");
     std::fs::write(&f, "motion:\n  linear_sped: 0.2\n").unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_c2f")).args(["--config", f.to_str().unwrap(), "config"]).output().unwrap();
+    let out =
+        Command::new(env!("CARGO_BIN_EXE_c2f")).args(["--config", f.to_str().unwrap(), "config"]).output().unwrap();
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("linear_sped") && err.contains("line 2"), "{err}");

@@ -167,7 +167,8 @@ fn malformed_demo_files_are_rejected_naming_the_field() {
     let rate_line = good.lines().find(|l| l.starts_with("control_hz:")).unwrap().to_string();
     let first_row = good.lines().find(|l| l.starts_with("  - [")).unwrap().to_string();
     let nan_row = {
-        let mut cols: Vec<String> = first_row.trim_start_matches("  - [").trim_end_matches(']').split(", ").map(String::from).collect();
+        let mut cols: Vec<String> =
+            first_row.trim_start_matches("  - [").trim_end_matches(']').split(", ").map(String::from).collect();
         cols[2] = ".nan".into();
         format!("  - [{}]", cols.join(", "))
     };
@@ -182,11 +183,8 @@ fn malformed_demo_files_are_rejected_naming_the_field() {
         let e = Demo::from_yaml_str(&text, "plug.yaml", Some("plug"), &Config::default()).unwrap_err().to_string();
         assert!(e.contains(needle), "{what}: {e}");
         std::fs::write(dir.path().join("plug.yaml"), &text).unwrap();
-        let out = c2f()
-            .args(["oracle", "--tasks", "plug", "--poses", "1", "--demos"])
-            .arg(dir.path())
-            .output()
-            .unwrap();
+        let out =
+            c2f().args(["oracle", "--tasks", "plug", "--poses", "1", "--demos"]).arg(dir.path()).output().unwrap();
         assert!(!out.status.success(), "{what}: accepted");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(err.contains(needle) && err.contains("plug.yaml"), "{what}: {err}");

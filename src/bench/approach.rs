@@ -10,12 +10,12 @@ use rand_chacha::ChaCha8Rng;
 use crate::error::Result;
 use crate::estimate::{Estimator, Pose2, Prediction, Sigma3, Uncertainty};
 use crate::learn::net::{heights_to_tensor, images_to_tensor};
-use candle_core::Tensor;
 use crate::learn::train::Trained;
 use crate::learn::uncertainty::dropout_sigma;
 use crate::sim::motion::LineMove;
 use crate::sim::pose::{vertical, vertical_part, yaw_of, Pose};
 use crate::sim::{Camera, World};
+use candle_core::Tensor;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 /// Predicts the bottleneck in the robot frame from one wrist image, with the σ a method asks for.

@@ -39,8 +39,10 @@ pub fn success_bars(r: &ImitationReport, path: &Path) -> Result<()> {
         let root = BitMapBackend::new(&tmp, (1200, 800)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         let (top, bottom) = root.split_vertically(400);
-        let panels: [(&str, &Vec<crate::bench::imitation::MethodRow>, _); 2] =
-            [("Simulation (this harness)", &r.methods, top), ("Paper (Johns, ICRA 2021, real robot)", &r.paper, bottom)];
+        let panels: [(&str, &Vec<crate::bench::imitation::MethodRow>, _); 2] = [
+            ("Simulation (this harness)", &r.methods, top),
+            ("Paper (Johns, ICRA 2021, real robot)", &r.paper, bottom),
+        ];
         let tasks = &r.tasks;
         for (title, rows, area) in panels {
             let nt = tasks.len() as f64;
@@ -61,7 +63,11 @@ pub fn success_bars(r: &ImitationReport, path: &Path) -> Result<()> {
                 .map_err(err)?;
             for (i, t) in tasks.iter().enumerate() {
                 chart
-                    .draw_series(std::iter::once(Text::new(t.clone(), (i as f64 + 0.3, -2.0), ("sans-serif", 15).into_font())))
+                    .draw_series(std::iter::once(Text::new(
+                        t.clone(),
+                        (i as f64 + 0.3, -2.0),
+                        ("sans-serif", 15).into_font(),
+                    )))
                     .map_err(err)?;
             }
             let nm = rows.len().max(1) as f64;

@@ -22,8 +22,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::bench::approach::{approach, correct, ApproachOptions, Predictor};
 use crate::bench::reaching::Finding;
-use crate::bench::Hooks;
 use crate::bench::report::{csv_field, write_atomic, Provenance};
+use crate::bench::Hooks;
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::estimate::{wilson95, Estimator, Filtering, Oracle, Pose2, Sigma3, Uncertainty, VisualServoing};
@@ -196,7 +196,6 @@ pub struct ImitationReport {
     pub episodes: Vec<Episode>,
 }
 
-
 struct Nets {
     f: Trained,
     g: Trained,
@@ -220,7 +219,8 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, hooks: &Hooks) -> Result<Imita
     if opts.poses == 0 {
         return Err(Error::Invalid("--poses must be at least 1".into()));
     }
-    let tasks: Vec<&'static dyn crate::tasks::Task> = opts.tasks.iter().map(|n| crate::tasks::find(n)).collect::<Result<_>>()?;
+    let tasks: Vec<&'static dyn crate::tasks::Task> =
+        opts.tasks.iter().map(|n| crate::tasks::find(n)).collect::<Result<_>>()?;
     let methods = if opts.methods.is_empty() { ImMethod::ALL.to_vec() } else { opts.methods.clone() };
     let mut prov = Provenance::new(cfg, opts.seed);
     let (mut t_collect, mut t_train, mut t_eval) = (0.0, 0.0, 0.0);
@@ -260,7 +260,8 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, hooks: &Hooks) -> Result<Imita
                 || None::<(TaskEnv, Camera, Option<Camera>)>,
                 |state, &(p, m)| {
                     let path = episode_path(&opts.cache, name, &key, m, p);
-                    if let Some(ep) = std::fs::read(&path).ok().and_then(|b| serde_json::from_slice::<Episode>(&b).ok()) {
+                    if let Some(ep) = std::fs::read(&path).ok().and_then(|b| serde_json::from_slice::<Episode>(&b).ok())
+                    {
                         reused.fetch_add(1, Ordering::Relaxed);
                         (hooks.episode)(done.fetch_add(1, Ordering::Relaxed) + 1, total);
                         return Ok(ep);
@@ -297,7 +298,12 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, hooks: &Hooks) -> Result<Imita
         .iter()
         .map(|(n, v)| {
             let success_pct = PAPER_TASKS.iter().zip(v).map(|(t, x)| (t.to_string(), *x)).collect();
-            MethodRow { name: n.to_string(), success_pct, wilson95_pct: Default::default(), average: v.iter().sum::<f64>() / 8.0 }
+            MethodRow {
+                name: n.to_string(),
+                success_pct,
+                wilson95_pct: Default::default(),
+                average: v.iter().sum::<f64>() / 8.0,
+            }
         })
         .collect();
     let findings = findings(&rows);
@@ -347,7 +353,8 @@ fn run_one(
     let v = nets.f.info.val;
     let prior = Sigma3::new(v.rms_x.max(1e-4), v.rms_y.max(1e-4), v.rms_yaw.max(1e-4));
     let mut est = m.estimator(prior, Pose2::new(tp[0], tp[1], tp[3]));
-    let mut rng = ChaCha8Rng::seed_from_u64(crate::cli_seed(opts.seed, &format!("{}/{p}/{}", setup.task.name(), m.slug())));
+    let mut rng =
+        ChaCha8Rng::seed_from_u64(crate::cli_seed(opts.seed, &format!("{}/{p}/{}", setup.task.name(), m.slug())));
     let f = Predictor { trained: &nets.f, mc_samples: 50 };
     let aopt = ApproachOptions {
         start,
@@ -472,7 +479,11 @@ pub fn findings(rows: &[MethodRow]) -> Vec<Finding> {
 }
 
 fn pct(v: f64) -> String {
-    if v.is_nan() { "–".into() } else { format!("{v:.0}") }
+    if v.is_nan() {
+        "–".into()
+    } else {
+        format!("{v:.0}")
+    }
 }
 
 /// Writes imitation.{md,csv,tex,json} and imitation.png into `out`.
@@ -498,13 +509,19 @@ pub fn write(r: &ImitationReport, out: &Path) -> Result<()> {
             .collect();
         md.push_str(&format!("| {} | {} | {:.1} |\n", m.name, cells.join(" | "), m.average));
         if let Some(p) = r.paper.iter().find(|p| p.name == m.name) {
-            let cells: Vec<String> = r.tasks.iter().map(|t| p.success_pct.get(t).map(|v| pct(*v)).unwrap_or_else(|| "–".into())).collect();
+            let cells: Vec<String> =
+                r.tasks.iter().map(|t| p.success_pct.get(t).map(|v| pct(*v)).unwrap_or_else(|| "–".into())).collect();
             md.push_str(&format!("| *{} (paper)* | *{}* | *{:.1}* |\n", m.name, cells.join("* | *"), p.average));
         }
     }
     md.push_str("\n![success per task and method](imitation.png)\n\n## The paper's findings\n\n");
     for f in &r.findings {
-        md.push_str(&format!("- **{}** — {}: {}\n", if f.holds { "holds" } else { "does not hold" }, f.claim, f.evidence));
+        md.push_str(&format!(
+            "- **{}** — {}: {}\n",
+            if f.holds { "holds" } else { "does not hold" },
+            f.claim,
+            f.evidence
+        ));
     }
     md.push_str("\n## Bottleneck error at the end of the approach (mean over poses)\n\n| Method | ");
     md.push_str(&r.tasks.join(" | "));
@@ -518,7 +535,11 @@ pub fn write(r: &ImitationReport, out: &Path) -> Result<()> {
             .map(|t| {
                 let e: Vec<&Episode> = r.episodes.iter().filter(|e| &e.task == t && e.method == m.name).collect();
                 let n = e.len().max(1) as f64;
-                format!("{:.1} mm / {:.1}°", e.iter().map(|e| e.error_mm).sum::<f64>() / n, e.iter().map(|e| e.error_deg).sum::<f64>() / n)
+                format!(
+                    "{:.1} mm / {:.1}°",
+                    e.iter().map(|e| e.error_mm).sum::<f64>() / n,
+                    e.iter().map(|e| e.error_deg).sum::<f64>() / n
+                )
             })
             .collect();
         md.push_str(&format!("| {} | {} |\n", m.name, cells.join(" | ")));
@@ -526,7 +547,8 @@ pub fn write(r: &ImitationReport, out: &Path) -> Result<()> {
     md.push_str("\n## Failure reasons (most common per task and method)\n\n");
     for t in &r.tasks {
         for m in &r.methods {
-            let fails: Vec<&Episode> = r.episodes.iter().filter(|e| &e.task == t && e.method == m.name && !e.success).collect();
+            let fails: Vec<&Episode> =
+                r.episodes.iter().filter(|e| &e.task == t && e.method == m.name && !e.success).collect();
             if let Some(first) = fails.first() {
                 md.push_str(&format!(
                     "- {t}, {}: {} failures; e.g. pose {}: {}\n",
@@ -540,13 +562,19 @@ pub fn write(r: &ImitationReport, out: &Path) -> Result<()> {
     }
     md.push_str("\n## f and g: validation RMS error (x mm, y mm, yaw °)\n\n| task | f | g |\n| --- | --- | --- |\n");
     for (t, f, g) in &r.networks {
-        md.push_str(&format!("| {t} | {:.1}, {:.1}, {:.1} | {:.1}, {:.1}, {:.1} |\n", f[0], f[1], f[2], g[0], g[1], g[2]));
+        md.push_str(&format!(
+            "| {t} | {:.1}, {:.1}, {:.1} | {:.1}, {:.1}, {:.1} |\n",
+            f[0], f[1], f[2], g[0], g[1], g[2]
+        ));
     }
     md.push_str("\n## Wall time by stage\n\n");
     for (s, t) in &r.provenance.stages {
         md.push_str(&format!("- {s}: {t:.0} s\n"));
     }
-    md.push_str(&format!("- total: {:.0} s ({} episodes resumed from the cache)\n", r.provenance.wall_time_s, r.resumed));
+    md.push_str(&format!(
+        "- total: {:.0} s ({} episodes resumed from the cache)\n",
+        r.provenance.wall_time_s, r.resumed
+    ));
     write_atomic(&out.join("imitation.md"), md.as_bytes())?;
     let mut csv = r.provenance.comment("#");
     csv.push_str("task,method,pose,object_x,object_y,object_yaw_deg,bottleneck_error_mm,bottleneck_error_h_mm,bottleneck_error_deg,success,failure_reason\n");
@@ -569,7 +597,14 @@ pub fn write(r: &ImitationReport, out: &Path) -> Result<()> {
     write_atomic(&out.join("imitation.csv"), csv.as_bytes())?;
     let mut tex = r.provenance.comment("%");
     tex.push_str(&format!("\\begin{{tabular}}{{l{}c}}\n\\toprule\n", "c".repeat(r.tasks.len())));
-    let cap: Vec<String> = r.tasks.iter().map(|t| { let mut c = t.chars(); c.next().map(|f| f.to_uppercase().collect::<String>() + c.as_str()).unwrap_or_default() }).collect();
+    let cap: Vec<String> = r
+        .tasks
+        .iter()
+        .map(|t| {
+            let mut c = t.chars();
+            c.next().map(|f| f.to_uppercase().collect::<String>() + c.as_str()).unwrap_or_default()
+        })
+        .collect();
     tex.push_str(&format!("Method & {} & Avg \\\\\n\\midrule\n", cap.join(" & ")));
     for m in &r.methods {
         let cells: Vec<String> = r.tasks.iter().map(|t| pct(m.success_pct[t])).collect();

@@ -19,8 +19,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::bench::approach::{approach, ApproachOptions, Predictor};
-use crate::bench::Hooks;
 use crate::bench::report::{csv_field, write_atomic, Provenance};
+use crate::bench::Hooks;
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::estimate::{Method, Pose2, Sigma3, Summary};
@@ -192,7 +192,6 @@ struct Job {
     method: Method,
 }
 
-
 /// Runs the bench and writes the four files into `opts.out`.
 pub fn run(cfg: &Config, opts: &ReachingOptions, hooks: &Hooks) -> Result<ReachingReport> {
     let t0 = Instant::now();
@@ -243,11 +242,8 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, hooks: &Hooks) -> Result<Reachi
         .iter()
         .map(|(s, _)| s.new_world(cfg).and_then(|w| reach::footprint(&w)).map(|f| f.radius()).unwrap_or(0.0))
         .collect();
-    let poses: Vec<Vec<[f64; 3]>> = setups
-        .iter()
-        .zip(&margins)
-        .map(|((s, _), m)| test_poses(cfg, &s.name(), opts.poses, opts.seed, *m))
-        .collect();
+    let poses: Vec<Vec<[f64; 3]>> =
+        setups.iter().zip(&margins).map(|((s, _), m)| test_poses(cfg, &s.name(), opts.poses, opts.seed, *m)).collect();
     let mut jobs = Vec::new();
     for o in 0..setups.len() {
         for p in 0..opts.poses {
@@ -270,7 +266,8 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, hooks: &Hooks) -> Result<Reachi
                     *state = Some((job.obj, w, c));
                 }
                 let Some((_, world, cam)) = state.as_mut() else { unreachable!() };
-                let r = run_episode(cfg, setup, b_obj, &nets[job.obj], &poses[job.obj][job.pose], job, opts, world, cam);
+                let r =
+                    run_episode(cfg, setup, b_obj, &nets[job.obj], &poses[job.obj][job.pose], job, opts, world, cam);
                 (hooks.episode)(done.fetch_add(1, Ordering::Relaxed) + 1, total);
                 r
             },
@@ -332,7 +329,10 @@ fn run_episode(
     est.reset();
     let tp = xyz_yaw(&truth);
     est.set_truth(Pose2::new(tp[0], tp[1], tp[3]));
-    let mut rng = ChaCha8Rng::seed_from_u64(crate::cli_seed(opts.seed, &format!("{}/{}/{}", setup.name(), job.pose, job.method.name())));
+    let mut rng = ChaCha8Rng::seed_from_u64(crate::cli_seed(
+        opts.seed,
+        &format!("{}/{}/{}", setup.name(), job.pose, job.method.name()),
+    ));
     let predictor = Predictor { trained, mc_samples: opts.mc_samples };
     let opt = ApproachOptions {
         start,
@@ -367,7 +367,8 @@ pub fn table(episodes: &[Episode], objects: &[String], methods: &[Method]) -> Ve
                 let sums: Vec<Summary> = objects
                     .iter()
                     .filter_map(|o| {
-                        let v: Vec<f64> = episodes.iter().filter(|e| &e.object == o && e.method == m.name()).map(f).collect();
+                        let v: Vec<f64> =
+                            episodes.iter().filter(|e| &e.object == o && e.method == m.name()).map(f).collect();
                         Summary::of(&v)
                     })
                     .collect();
@@ -402,7 +403,9 @@ pub fn findings(rows: &[MethodRow]) -> Vec<Finding> {
             ),
         });
     }
-    let fam = |f: &str| -> Option<[(f64, f64); 3]> { Some([get(&format!("{f} (Prior)"))?, get(&format!("{f} (Dropout)"))?, get(&format!("{f} (Predicted)"))?]) };
+    let fam = |f: &str| -> Option<[(f64, f64); 3]> {
+        Some([get(&format!("{f} (Prior)"))?, get(&format!("{f} (Dropout)"))?, get(&format!("{f} (Predicted)"))?])
+    };
     if let (Some(b), Some(f)) = (fam("Batch"), fam("Filtering")) {
         let holds = b[0].0 < b[1].0 && b[0].0 < b[2].0 && f[0].0 < f[1].0 && f[0].0 < f[2].0;
         out.push(Finding {
@@ -430,7 +433,11 @@ pub fn findings(rows: &[MethodRow]) -> Vec<Finding> {
 }
 
 fn fmt(v: f64) -> String {
-    if v.is_nan() { "–".into() } else { format!("{v:.1}") }
+    if v.is_nan() {
+        "–".into()
+    } else {
+        format!("{v:.1}")
+    }
 }
 
 /// Writes reaching.md, .csv, .tex and .json into `out`.
@@ -474,11 +481,19 @@ pub fn write(r: &ReachingReport, out: &std::path::Path) -> Result<()> {
     }
     md.push_str("\n## The paper's findings\n\n");
     for f in &r.findings {
-        md.push_str(&format!("- **{}** — {}: {}\n", if f.holds { "holds" } else { "does not hold" }, f.claim, f.evidence));
+        md.push_str(&format!(
+            "- **{}** — {}: {}\n",
+            if f.holds { "holds" } else { "does not hold" },
+            f.claim,
+            f.evidence
+        ));
     }
     md.push_str("\n## f per object\n\n| object | D samples | validation RMS x (mm) | y (mm) | yaw (°) |\n| --- | ---: | ---: | ---: | ---: |\n");
     for o in &r.object_info {
-        md.push_str(&format!("| {} | {} | {:.1} | {:.1} | {:.1} |\n", o.name, o.dataset_samples, o.val_rms[0], o.val_rms[1], o.val_rms[2]));
+        md.push_str(&format!(
+            "| {} | {} | {:.1} | {:.1} | {:.1} |\n",
+            o.name, o.dataset_samples, o.val_rms[0], o.val_rms[1], o.val_rms[2]
+        ));
     }
     md.push_str("\n## Wall time by stage\n\n");
     for (s, t) in &r.provenance.stages {

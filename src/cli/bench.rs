@@ -175,7 +175,12 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs) -> anyhow::Result<()> {
         println!("{}: {} — {}", if f.holds { "holds" } else { "does not hold" }, f.claim, f.evidence);
     }
     let st: Vec<String> = r.provenance.stages.iter().map(|(s, t)| format!("{s} {t:.1} s")).collect();
-    println!("stages: {}; total {:.1} s; {} episodes resumed from the cache", st.join(", "), r.provenance.wall_time_s, r.resumed);
+    println!(
+        "stages: {}; total {:.1} s; {} episodes resumed from the cache",
+        st.join(", "),
+        r.provenance.wall_time_s,
+        r.resumed
+    );
     println!("wrote {}/imitation.{{md,csv,tex,json,png}}", opts.out.display());
     Ok(())
 }

@@ -52,7 +52,13 @@ pub fn dataset(setup: &dyn Setup, cfg: &Config, kind: Kind, seed: u64, cache: &P
         CacheOutcome::Collected => format!("collected in {:.1} s", t.elapsed().as_secs_f64()),
         CacheOutcome::Rebuilt(why) => format!("rebuilt ({why}) in {:.1} s", t.elapsed().as_secs_f64()),
     };
-    eprintln!("{} {}: {} samples from {} trajectories, {how}", setup.name(), kind.name(), ds.len(), ds.meta.trajectories);
+    eprintln!(
+        "{} {}: {} samples from {} trajectories, {how}",
+        setup.name(),
+        kind.name(),
+        ds.len(),
+        ds.meta.trajectories
+    );
     Ok(ds)
 }
 
@@ -68,7 +74,9 @@ pub fn network(ds: &Dataset, cfg: &Config, seed: u64, scene: &str, role: &str, c
     let v = &tr.info.val;
     let how = match &outcome {
         TrainOutcome::Reused => "reused from cache".to_string(),
-        TrainOutcome::Trained => format!("trained in {:.1} s ({:.0} img/s)", t.elapsed().as_secs_f64(), tr.info.images_per_s),
+        TrainOutcome::Trained => {
+            format!("trained in {:.1} s ({:.0} img/s)", t.elapsed().as_secs_f64(), tr.info.images_per_s)
+        }
         TrainOutcome::Retrained(why) => format!("retrained ({why}) in {:.1} s", t.elapsed().as_secs_f64()),
     };
     eprintln!(

@@ -44,7 +44,13 @@ pub fn check(cfg: &Config, poses: usize, seed: u64) -> anyhow::Result<()> {
     );
     for (p, why) in reach.failures.iter().take(10) {
         let t = p.translation.vector;
-        println!("  unreachable: ({:.3}, {:.3}, {:.3}) yaw {:.1}°: {why}", t.x, t.y, t.z, crate::sim::pose::yaw_of(&p.rotation).to_degrees());
+        println!(
+            "  unreachable: ({:.3}, {:.3}, {:.3}) yaw {:.1}°: {why}",
+            t.x,
+            t.y,
+            t.z,
+            crate::sim::pose::yaw_of(&p.rotation).to_degrees()
+        );
     }
     let t0 = Instant::now();
     let acc = check::accuracy(&mut world, poses, seed);

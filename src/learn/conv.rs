@@ -37,10 +37,7 @@
 use std::cell::RefCell;
 use std::sync::Mutex;
 
-use candle_core::{
-    bail, CpuStorage, CustomOp1, CustomOp2, CustomOp3, DType, Layout, Result, Shape, Storage,
-    Tensor,
-};
+use candle_core::{bail, CpuStorage, CustomOp1, CustomOp2, CustomOp3, DType, Layout, Result, Shape, Storage, Tensor};
 use rayon::prelude::*;
 
 /// Aim for at least this many im2col rows per gemm call (small layers group several images).
@@ -57,10 +54,7 @@ pub struct BlockOptions {
 
 impl Default for BlockOptions {
     fn default() -> Self {
-        Self {
-            relu: true,
-            pool: true,
-        }
+        Self { relu: true, pool: true }
     }
 }
 
@@ -69,27 +63,15 @@ impl Default for BlockOptions {
 /// `x`: `[n, h, w, c_in]` f32; `weight`: `[c_out, c_in, 3, 3]`; `bias`: `[c_out]`.
 /// Returns `[n, h/2, w/2, c_out]` with pooling, else `[n, h, w, c_out]`. Gradients flow to all
 /// three inputs through candle's autograd.
-pub fn conv3x3_block(
-    x: &Tensor,
-    weight: &Tensor,
-    bias: &Tensor,
-    opts: BlockOptions,
-) -> Result<Tensor> {
+pub fn conv3x3_block(x: &Tensor, weight: &Tensor, bias: &Tensor, opts: BlockOptions) -> Result<Tensor> {
     let op = ConvBlockOp::new(x, weight, bias, opts, true)?;
-    x.contiguous()?
-        .apply_op3(&weight.contiguous()?, &bias.contiguous()?, op)
+    x.contiguous()?.apply_op3(&weight.contiguous()?, &bias.contiguous()?, op)
 }
 
 /// Same as [`conv3x3_block`] but builds no autograd graph and keeps no argmax (inference).
-pub fn conv3x3_block_no_grad(
-    x: &Tensor,
-    weight: &Tensor,
-    bias: &Tensor,
-    opts: BlockOptions,
-) -> Result<Tensor> {
+pub fn conv3x3_block_no_grad(x: &Tensor, weight: &Tensor, bias: &Tensor, opts: BlockOptions) -> Result<Tensor> {
     let op = ConvBlockOp::new(x, weight, bias, opts, false)?;
-    x.contiguous()?
-        .apply_op3_no_bwd(&weight.contiguous()?, &bias.contiguous()?, &op)
+    x.contiguous()?.apply_op3_no_bwd(&weight.contiguous()?, &bias.contiguous()?, &op)
 }
 
 /// 2×2 max-pool, stride 2, on NHWC `[n, h, w, c]` f32 (h, w even), with an argmax backward.
@@ -98,9 +80,7 @@ pub fn max_pool2x2(x: &Tensor) -> Result<Tensor> {
     if h % 2 != 0 || w % 2 != 0 {
         bail!("max_pool2x2: spatial size {h}×{w} is not even");
     }
-    x.contiguous()?.apply_op1(PoolOp {
-        argmax: Mutex::new(None),
-    })
+    x.contiguous()?.apply_op1(PoolOp { argmax: Mutex::new(None) })
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -192,9 +172,7 @@ fn sgemm(
     rhs_cs: usize,
 ) {
     let par = gemm::Parallelism::None;
-    sgemm_par(
-        m, n, k, dst, dst_rs, read, lhs, lhs_rs, lhs_cs, rhs, rhs_rs, rhs_cs, par,
-    );
+    sgemm_par(m, n, k, dst, dst_rs, read, lhs, lhs_rs, lhs_cs, rhs, rhs_rs, rhs_cs, par);
 }
 
 /// [`sgemm`] with a choice of parallelism.
@@ -228,14 +206,8 @@ fn sgemm_par(
         }
         return;
     }
-    assert!(
-        last(lhs_rs, lhs_cs, m, k) < lhs.len(),
-        "sgemm: lhs too small"
-    );
-    assert!(
-        last(rhs_rs, rhs_cs, k, n) < rhs.len(),
-        "sgemm: rhs too small"
-    );
+    assert!(last(lhs_rs, lhs_cs, m, k) < lhs.len(), "sgemm: lhs too small");
+    assert!(last(rhs_rs, rhs_cs, k, n) < rhs.len(), "sgemm: rhs too small");
     // SAFETY: the asserts above keep every access of the strided matrices inside the slices;
     // dst does not alias lhs or rhs (distinct borrows).
     unsafe {
@@ -307,12 +279,7 @@ pub fn cpu_level() -> u8 {
         #[cfg(target_arch = "x86_64")]
         {
             use std::arch::is_x86_feature_detected as has;
-            let v3 = has!("avx2")
-                && has!("fma")
-                && has!("bmi1")
-                && has!("bmi2")
-                && has!("lzcnt")
-                && has!("popcnt");
+            let v3 = has!("avx2") && has!("fma") && has!("bmi1") && has!("bmi2") && has!("lzcnt") && has!("popcnt");
             if v3 && has!("avx512f") && has!("avx512bw") && has!("avx512vl") && has!("avx512dq") {
                 return 4;
             }
@@ -467,12 +434,7 @@ fn bias_act_pool_impl(
                 while j < c {
                     let l = (c - j).min(LANES);
                     let r = j..j + l;
-                    let zs = [
-                        &z00[r.clone()],
-                        &z01[r.clone()],
-                        &z10[r.clone()],
-                        &z11[r.clone()],
-                    ];
+                    let zs = [&z00[r.clone()], &z01[r.clone()], &z10[r.clone()], &z11[r.clone()]];
                     let (o, b) = (&mut o[r.clone()], &bias[r.clone()]);
                     let a = a.as_deref_mut().map(|a| &mut a[r]);
                     if l == LANES {
@@ -493,13 +455,7 @@ const LANES: usize = 16;
 /// One pooled cell for `N` channels (`N == 0`: as many as `o` has): max of the four window
 /// values `zs`, plus bias, activation, argmax into `a` when given.
 #[inline(always)]
-fn pool_lanes<const N: usize>(
-    zs: [&[f32]; 4],
-    bias: &[f32],
-    relu: bool,
-    o: &mut [f32],
-    a: Option<&mut [u8]>,
-) {
+fn pool_lanes<const N: usize>(zs: [&[f32]; 4], bias: &[f32], relu: bool, o: &mut [f32], a: Option<&mut [u8]>) {
     let n = if N > 0 { N } else { o.len() };
     let (z00, z01, z10, z11) = (&zs[0][..n], &zs[1][..n], &zs[2][..n], &zs[3][..n]);
     let (bias, o) = (&bias[..n], &mut o[..n]);
@@ -567,12 +523,7 @@ fn unpool_grad_impl(
                     let (top, bottom) = dz.split_at_mut(r10);
                     let (t0, t1) = top.split_at_mut(r00 + c);
                     let (b0, b1) = bottom.split_at_mut(c);
-                    let ds = [
-                        &mut t0[r00 + j..r00 + j + l],
-                        &mut t1[j..j + l],
-                        &mut b0[j..j + l],
-                        &mut b1[j..j + l],
-                    ];
+                    let ds = [&mut t0[r00 + j..r00 + j + l], &mut t1[j..j + l], &mut b0[j..j + l], &mut b1[j..j + l]];
                     let (gc, rc, ac) = (&g[cj..cj + l], &res[cj..cj + l], &arg[cj..cj + l]);
                     let db = &mut db[j..j + l];
                     if l == LANES {
@@ -590,14 +541,7 @@ fn unpool_grad_impl(
 /// One pooled cell for `N` channels (`N == 0`: as many as `g` has): the (ReLU-masked) gradient
 /// goes to the argmax position of the four window rows `ds`, 0 to the others, and into `db`.
 #[inline(always)]
-fn unpool_lanes<const N: usize>(
-    g: &[f32],
-    res: &[f32],
-    arg: &[u8],
-    relu: bool,
-    ds: [&mut [f32]; 4],
-    db: &mut [f32],
-) {
+fn unpool_lanes<const N: usize>(g: &[f32], res: &[f32], arg: &[u8], relu: bool, ds: [&mut [f32]; 4], db: &mut [f32]) {
     let n = if N > 0 { N } else { g.len() };
     let (g, res, arg, db) = (&g[..n], &res[..n], &arg[..n], &mut db[..n]);
     let mut gm = [0f32; LANES];
@@ -711,17 +655,10 @@ impl ConvBlockOp {
         let (n, h, w, cin) = x.dims4()?;
         let (cout, wcin, kh, kw) = wt.dims4()?;
         if wcin != cin || kh != 3 || kw != 3 {
-            bail!(
-                "conv3x3_block: weight {:?} does not fit input {:?}",
-                wt.dims(),
-                x.dims()
-            );
+            bail!("conv3x3_block: weight {:?} does not fit input {:?}", wt.dims(), x.dims());
         }
         if b.dims1()? != cout {
-            bail!(
-                "conv3x3_block: bias {:?} does not fit {cout} output channels",
-                b.dims()
-            );
+            bail!("conv3x3_block: bias {:?} does not fit {cout} output channels", b.dims());
         }
         if opts.pool && (h % 2 != 0 || w % 2 != 0) {
             bail!("conv3x3_block: spatial size {h}×{w} is not even");
@@ -731,12 +668,7 @@ impl ConvBlockOp {
                 bail!("conv3x3_block: {name} must be f32, is {:?}", t.dtype());
             }
         }
-        Ok(Self {
-            dims: Dims { n, h, w, cin, cout },
-            opts,
-            keep_argmax: grad && opts.pool,
-            argmax: Mutex::new(None),
-        })
+        Ok(Self { dims: Dims { n, h, w, cin, cout }, opts, keep_argmax: grad && opts.pool, argmax: Mutex::new(None) })
     }
 
     fn out_hw(&self) -> (usize, usize) {
@@ -775,14 +707,8 @@ fn unpack_weight(wm: &[f32], cin: usize, cout: usize) -> Vec<f32> {
 }
 
 /// Runs `f(first_image, out_chunk, argmax_chunk)` for one contiguous image range per thread.
-fn par_images<F>(
-    n: usize,
-    out: &mut [f32],
-    out_img: usize,
-    arg: Option<&mut [u8]>,
-    arg_img: usize,
-    f: F,
-) where
+fn par_images<F>(n: usize, out: &mut [f32], out_img: usize, arg: Option<&mut [u8]>, arg_img: usize, f: F)
+where
     F: Fn(usize, &mut [f32], Option<&mut [u8]>) + Sync,
 {
     let (tasks, per) = split_batch(n);
@@ -796,10 +722,7 @@ fn par_images<F>(
             .zip(arg.par_chunks_mut(per * arg_img))
             .enumerate()
             .for_each(|(t, (o, a))| f(t * per, o, Some(a))),
-        None => out
-            .par_chunks_mut(per * out_img)
-            .enumerate()
-            .for_each(|(t, o)| f(t * per, o, None)),
+        None => out.par_chunks_mut(per * out_img).enumerate().for_each(|(t, o)| f(t * per, o, None)),
     }
 }
 
@@ -830,39 +753,11 @@ fn block_fwd_chunk(
             let o = &mut out[done * out_img..(done + c) * out_img];
             if opts.pool {
                 let z = &mut zbuf[..c * hw * d.cout];
-                sgemm(
-                    c * hw,
-                    d.cout,
-                    k,
-                    z,
-                    d.cout,
-                    false,
-                    col,
-                    k,
-                    1,
-                    wm,
-                    d.cout,
-                    1,
-                );
-                let a = arg
-                    .as_deref_mut()
-                    .map(|a| &mut a[done * out_img..(done + c) * out_img]);
+                sgemm(c * hw, d.cout, k, z, d.cout, false, col, k, 1, wm, d.cout, 1);
+                let a = arg.as_deref_mut().map(|a| &mut a[done * out_img..(done + c) * out_img]);
                 bias_act_pool(z, c, d.h, d.w, d.cout, bias, opts.relu, o, a);
             } else {
-                sgemm(
-                    c * hw,
-                    d.cout,
-                    k,
-                    o,
-                    d.cout,
-                    false,
-                    col,
-                    k,
-                    1,
-                    wm,
-                    d.cout,
-                    1,
-                );
+                sgemm(c * hw, d.cout, k, o, d.cout, false, col, k, 1, wm, d.cout, 1);
                 for row in o.chunks_exact_mut(d.cout) {
                     for (v, b) in row.iter_mut().zip(bias) {
                         let s = *v + *b;
@@ -905,11 +800,7 @@ fn block_bwd_chunk(
         return;
     }
     let dcol_len = if dx.is_some() { g * hw * k } else { 0 };
-    let dz_len = if opts.pool || opts.relu {
-        g * hw * d.cout
-    } else {
-        0
-    };
+    let dz_len = if opts.pool || opts.relu { g * hw * d.cout } else { 0 };
     with_scratch([g * hw * k, dz_len, dcol_len], |col, dzbuf, dcol| {
         let mut done = 0;
         while done < count {
@@ -919,9 +810,7 @@ fn block_bwd_chunk(
             // pre-activation gradient dz: [c*hw, cout]
             let dz: &[f32] = if opts.pool {
                 let dz = &mut dzbuf[..c * hw * d.cout];
-                let a = arg
-                    .map(|a| &a[done * out_img..(done + c) * out_img])
-                    .unwrap_or(&[]);
+                let a = arg.map(|a| &a[done * out_img..(done + c) * out_img]).unwrap_or(&[]);
                 unpool_grad(gr, rs, a, c, d.h, d.w, d.cout, opts.relu, dz, db);
                 dz
             } else if opts.relu {
@@ -952,16 +841,8 @@ fn block_bwd_chunk(
             if let Some(dx) = dx.as_deref_mut() {
                 // dcol[rows, k] = dz · Wmᵀ, then gather into dx
                 let dcol = &mut dcol[..rows * k];
-                sgemm(
-                    rows, k, d.cout, dcol, k, false, dz, d.cout, 1, wm, 1, d.cout,
-                );
-                col2im(
-                    dcol,
-                    d.h,
-                    d.w,
-                    d.cin,
-                    &mut dx[done * in_img..(done + c) * in_img],
-                );
+                sgemm(rows, k, d.cout, dcol, k, false, dz, d.cout, 1, wm, 1, d.cout);
+                col2im(dcol, d.h, d.w, d.cin, &mut dx[done * in_img..(done + c) * in_img]);
             }
             done += c;
         }
@@ -987,32 +868,12 @@ impl ConvBlockOp {
         let in_img = d.hw() * d.cin;
         let wm = repack_weight(wt, d.cin, d.cout);
         let mut out = alloc_f32(d.n * out_img);
-        let mut argmax = if self.keep_argmax {
-            Some(vec![0u8; d.n * out_img])
-        } else {
-            None
-        };
+        let mut argmax = if self.keep_argmax { Some(vec![0u8; d.n * out_img]) } else { None };
         let opts = self.opts;
-        par_images(
-            d.n,
-            &mut out,
-            out_img,
-            argmax.as_deref_mut(),
-            out_img,
-            |i0, out, arg| {
-                let count = out.len() / out_img;
-                block_fwd_chunk(
-                    d,
-                    opts,
-                    &x[i0 * in_img..(i0 + count) * in_img],
-                    count,
-                    &wm,
-                    bias,
-                    out,
-                    arg,
-                );
-            },
-        );
+        par_images(d.n, &mut out, out_img, argmax.as_deref_mut(), out_img, |i0, out, arg| {
+            let count = out.len() / out_img;
+            block_fwd_chunk(d, opts, &x[i0 * in_img..(i0 + count) * in_img], count, &wm, bias, out, arg);
+        });
         if let Some(a) = argmax {
             if let Ok(mut slot) = self.argmax.lock() {
                 *slot = Some(a);
@@ -1040,17 +901,9 @@ impl ConvBlockOp {
         if opts.pool && argmax.is_none() {
             bail!("conv3x3_block backward: the forward pass kept no argmax");
         }
-        let wm = if want_dx {
-            repack_weight(wt, d.cin, d.cout)
-        } else {
-            Vec::new()
-        };
+        let wm = if want_dx { repack_weight(wt, d.cin, d.cout) } else { Vec::new() };
         let (tasks, per) = split_batch(d.n);
-        let mut dx = if want_dx {
-            Some(alloc_f32(d.n * in_img))
-        } else {
-            None
-        };
+        let mut dx = if want_dx { Some(alloc_f32(d.n * in_img)) } else { None };
         // One task: images [i0, i0 + count); returns dW (gemm layout) followed by db.
         let task = |i0: usize, count: usize, dx: Option<&mut [f32]>| -> Vec<f32> {
             let mut acc = alloc_f32(wlen + d.cout);
@@ -1059,20 +912,7 @@ impl ConvBlockOp {
             let r = i0 * out_img..(i0 + count) * out_img;
             let a = argmax.map(|a| &a[r.clone()]);
             let xs = &x[i0 * in_img..(i0 + count) * in_img];
-            block_bwd_chunk(
-                d,
-                opts,
-                xs,
-                &res[r.clone()],
-                &grad[r],
-                a,
-                count,
-                &wm,
-                dwm,
-                true,
-                db,
-                dx,
-            );
+            block_bwd_chunk(d, opts, xs, &res[r.clone()], &grad[r], a, count, &wm, dwm, true, db, dx);
             acc
         };
         let parts: Vec<Vec<f32>> = if tasks <= 1 {
@@ -1144,16 +984,12 @@ impl CustomOp3 for ConvBlockOp {
     ) -> Result<(Option<Tensor>, Option<Tensor>, Option<Tensor>)> {
         let want_dx = arg1.track_op();
         let grad_res = grad_res.contiguous()?;
-        let saved = self
-            .argmax
-            .lock()
-            .map_err(|_| candle_core::Error::Msg("conv3x3_block: argmax lock poisoned".into()))?;
+        let saved =
+            self.argmax.lock().map_err(|_| candle_core::Error::Msg("conv3x3_block: argmax lock poisoned".into()))?;
         let (dx, dw, db) = with_cpu_data(arg1, |x| {
             with_cpu_data(arg2, |wt| {
                 with_cpu_data(res, |r| {
-                    with_cpu_data(&grad_res, |g| {
-                        self.backward(x, wt, r, g, saved.as_deref(), want_dx)
-                    })
+                    with_cpu_data(&grad_res, |g| self.backward(x, wt, r, g, saved.as_deref(), want_dx))
                 })
             })
         })?;
@@ -1252,10 +1088,7 @@ struct TrunkOp {
     saved: Mutex<Option<TrunkSaved>>,
 }
 
-const TRUNK_OPTS: BlockOptions = BlockOptions {
-    relu: true,
-    pool: true,
-};
+const TRUNK_OPTS: BlockOptions = BlockOptions { relu: true, pool: true };
 
 impl Drop for TrunkOp {
     fn drop(&mut self) {
@@ -1304,13 +1137,7 @@ impl TrunkOp {
             off += 9 * cin * cout + cout;
             (h, w, cin) = (h / 2, w / 2, cout);
         }
-        Ok(Self {
-            dims,
-            offsets,
-            plen: off,
-            keep: grad,
-            saved: Mutex::new(None),
-        })
+        Ok(Self { dims, offsets, plen: off, keep: grad, saved: Mutex::new(None) })
     }
 
     fn out_shape(&self) -> (usize, usize, usize, usize) {
@@ -1328,39 +1155,18 @@ impl TrunkOp {
     fn forward(&self, x: &[f32], packed: &[f32]) -> Vec<f32> {
         let nl = self.dims.len();
         let n = self.dims[0].n;
-        let wms: Vec<Vec<f32>> = (0..nl)
-            .map(|l| {
-                repack_weight(
-                    self.params(packed, l).0,
-                    self.dims[l].cin,
-                    self.dims[l].cout,
-                )
-            })
-            .collect();
+        let wms: Vec<Vec<f32>> =
+            (0..nl).map(|l| repack_weight(self.params(packed, l).0, self.dims[l].cin, self.dims[l].cout)).collect();
         let out_img: Vec<usize> = self.dims.iter().map(|d| d.out_img(TRUNK_OPTS)).collect();
         let mut outs: Vec<Vec<f32>> = (0..nl)
-            .map(|l| {
-                if l + 1 < nl {
-                    pool_take(&F32_POOL, n * out_img[l])
-                } else {
-                    alloc_f32(n * out_img[l])
-                }
-            })
+            .map(|l| if l + 1 < nl { pool_take(&F32_POOL, n * out_img[l]) } else { alloc_f32(n * out_img[l]) })
             .collect();
-        let mut args: Vec<Vec<u8>> = if self.keep {
-            out_img
-                .iter()
-                .map(|&o| pool_take(&U8_POOL, n * o))
-                .collect()
-        } else {
-            Vec::new()
-        };
+        let mut args: Vec<Vec<u8>> =
+            if self.keep { out_img.iter().map(|&o| pool_take(&U8_POOL, n * o)).collect() } else { Vec::new() };
         let (tasks, per) = split_batch(n);
         // per-task views of every layer's output / argmax
         type Views<'a> = (Vec<&'a mut [f32]>, Vec<&'a mut [u8]>);
-        let mut views: Vec<Views> = (0..tasks)
-            .map(|_| (Vec::with_capacity(nl), Vec::with_capacity(nl)))
-            .collect();
+        let mut views: Vec<Views> = (0..tasks).map(|_| (Vec::with_capacity(nl), Vec::with_capacity(nl))).collect();
         for (l, o) in outs.iter_mut().enumerate() {
             for (t, ch) in o.chunks_mut(per * out_img[l]).enumerate() {
                 views[t].0.push(ch);
@@ -1377,23 +1183,10 @@ impl TrunkOp {
             let count = o.first().map_or(0, |c| c.len() / out_img[0]);
             for l in 0..nl {
                 let (prev, cur) = o.split_at_mut(l);
-                let input: &[f32] = if l == 0 {
-                    &x[i0 * in_img0..(i0 + count) * in_img0]
-                } else {
-                    &*prev[l - 1]
-                };
+                let input: &[f32] = if l == 0 { &x[i0 * in_img0..(i0 + count) * in_img0] } else { &*prev[l - 1] };
                 let arg = a.get_mut(l).map(|s| &mut **s);
                 let bias = self.params(packed, l).1;
-                block_fwd_chunk(
-                    self.dims[l],
-                    TRUNK_OPTS,
-                    input,
-                    count,
-                    &wms[l],
-                    bias,
-                    &mut *cur[0],
-                    arg,
-                );
+                block_fwd_chunk(self.dims[l], TRUNK_OPTS, input, count, &wms[l], bias, &mut *cur[0], arg);
             }
         };
         if views.len() <= 1 {
@@ -1401,18 +1194,12 @@ impl TrunkOp {
                 run(t, v);
             }
         } else {
-            views
-                .into_par_iter()
-                .enumerate()
-                .for_each(|(t, v)| run(t, v));
+            views.into_par_iter().enumerate().for_each(|(t, v)| run(t, v));
         }
         let last = outs.pop().unwrap_or_default();
         if self.keep {
             if let Ok(mut slot) = self.saved.lock() {
-                *slot = Some(TrunkSaved {
-                    acts: outs,
-                    argmax: args,
-                });
+                *slot = Some(TrunkSaved { acts: outs, argmax: args });
             }
         } else {
             for o in outs {
@@ -1431,10 +1218,8 @@ impl TrunkOp {
         grad: &[f32],
         want_dx: bool,
     ) -> Result<(Option<Vec<f32>>, Vec<f32>)> {
-        let saved = self
-            .saved
-            .lock()
-            .map_err(|_| candle_core::Error::Msg("conv_trunk: saved state lock poisoned".into()))?;
+        let saved =
+            self.saved.lock().map_err(|_| candle_core::Error::Msg("conv_trunk: saved state lock poisoned".into()))?;
         let Some(saved) = saved.as_ref() else {
             bail!("conv_trunk backward: the forward pass kept no state");
         };
@@ -1443,11 +1228,7 @@ impl TrunkOp {
         let wms: Vec<Vec<f32>> = (0..nl)
             .map(|l| {
                 if l > 0 || want_dx {
-                    repack_weight(
-                        self.params(packed, l).0,
-                        self.dims[l].cin,
-                        self.dims[l].cout,
-                    )
+                    repack_weight(self.params(packed, l).0, self.dims[l].cin, self.dims[l].cout)
                 } else {
                     Vec::new()
                 }
@@ -1456,11 +1237,7 @@ impl TrunkOp {
         let out_img: Vec<usize> = self.dims.iter().map(|d| d.out_img(TRUNK_OPTS)).collect();
         let in_img: Vec<usize> = self.dims.iter().map(|d| d.hw() * d.cin).collect();
         let (tasks, per) = split_batch(n);
-        let mut dx = if want_dx {
-            Some(alloc_f32(n * in_img[0]))
-        } else {
-            None
-        };
+        let mut dx = if want_dx { Some(alloc_f32(n * in_img[0])) } else { None };
 
         let task = |i0: usize, count: usize, mut dx: Option<&mut [f32]>| -> Vec<f32> {
             let mut acc = alloc_f32(self.plen);
@@ -1472,32 +1249,16 @@ impl TrunkOp {
                     let (dwm, rest) = acc[o..o + wl + d.cout].split_at_mut(wl);
                     rest.fill(0.0);
                     let r = i0 * out_img[l]..(i0 + count) * out_img[l];
-                    let res_l = if l + 1 == nl {
-                        &res[r.clone()]
-                    } else {
-                        &saved.acts[l][r.clone()]
-                    };
+                    let res_l = if l + 1 == nl { &res[r.clone()] } else { &saved.acts[l][r.clone()] };
                     let xin = i0 * in_img[l]..(i0 + count) * in_img[l];
-                    let input = if l == 0 {
-                        &x[xin]
-                    } else {
-                        &saved.acts[l - 1][xin]
-                    };
+                    let input = if l == 0 { &x[xin] } else { &saved.acts[l - 1][xin] };
                     let arg = Some(&saved.argmax[l][r.clone()]);
                     // gradient of this block's output: from candle for the last block, else the
                     // buffer the block above wrote; this block writes its input gradient into the
                     // other buffer.
                     let [ga, gb] = &mut *bufs;
-                    let (gin, gout) = if (nl - 1 - l).is_multiple_of(2) {
-                        (&*ga, gb)
-                    } else {
-                        (&*gb, ga)
-                    };
-                    let g_l: &[f32] = if l + 1 == nl {
-                        &grad[r]
-                    } else {
-                        &gin[..count * out_img[l]]
-                    };
+                    let (gin, gout) = if (nl - 1 - l).is_multiple_of(2) { (&*ga, gb) } else { (&*gb, ga) };
+                    let g_l: &[f32] = if l + 1 == nl { &grad[r] } else { &gin[..count * out_img[l]] };
                     let dest: Option<&mut [f32]> = if l > 0 {
                         let need = count * in_img[l];
                         if gout.len() < need {
@@ -1507,10 +1268,7 @@ impl TrunkOp {
                     } else {
                         dx.as_deref_mut()
                     };
-                    block_bwd_chunk(
-                        d, TRUNK_OPTS, input, res_l, g_l, arg, count, &wms[l], dwm, true, rest,
-                        dest,
-                    );
+                    block_bwd_chunk(d, TRUNK_OPTS, input, res_l, g_l, arg, count, &wms[l], dwm, true, rest, dest);
                 }
             });
             acc
@@ -1553,13 +1311,7 @@ impl CustomOp2 for TrunkOp {
         "c2f-conv-trunk"
     }
 
-    fn cpu_fwd(
-        &self,
-        s1: &CpuStorage,
-        l1: &Layout,
-        s2: &CpuStorage,
-        l2: &Layout,
-    ) -> Result<(CpuStorage, Shape)> {
+    fn cpu_fwd(&self, s1: &CpuStorage, l1: &Layout, s2: &CpuStorage, l2: &Layout) -> Result<(CpuStorage, Shape)> {
         let x = cpu_slice(s1, l1, "conv_trunk input")?;
         let packed = cpu_slice(s2, l2, "conv_trunk parameters")?;
         let d0 = self.dims[0];
@@ -1581,9 +1333,7 @@ impl CustomOp2 for TrunkOp {
         let grad_res = grad_res.contiguous()?;
         let (dx, dp) = with_cpu_data(arg1, |x| {
             with_cpu_data(arg2, |p| {
-                with_cpu_data(res, |r| {
-                    with_cpu_data(&grad_res, |g| self.backward(x, p, r, g, want_dx))
-                })
+                with_cpu_data(res, |r| with_cpu_data(&grad_res, |g| self.backward(x, p, r, g, want_dx)))
             })
         })?;
         let dev = arg1.device();
@@ -1604,22 +1354,11 @@ impl CustomOp2 for TrunkOp {
 ///
 /// `x`: `[m, k]`; `weight`: `[n, k]` (candle_nn's layout); `bias`: `[n]`. Returns `[m, n]`.
 /// `grad`: build the autograd graph or not.
-pub fn linear(
-    x: &Tensor,
-    weight: &Tensor,
-    bias: &Tensor,
-    relu: bool,
-    grad: bool,
-) -> Result<Tensor> {
+pub fn linear(x: &Tensor, weight: &Tensor, bias: &Tensor, relu: bool, grad: bool) -> Result<Tensor> {
     let (m, k) = x.dims2()?;
     let (n, wk) = weight.dims2()?;
     if wk != k || bias.dims1()? != n {
-        bail!(
-            "linear: weight {:?} / bias {:?} do not fit input {:?}",
-            weight.dims(),
-            bias.dims(),
-            x.dims()
-        );
+        bail!("linear: weight {:?} / bias {:?} do not fit input {:?}", weight.dims(), bias.dims(), x.dims());
     }
     for (t, name) in [(x, "input"), (weight, "weight"), (bias, "bias")] {
         if t.dtype() != DType::F32 {
@@ -1675,21 +1414,7 @@ impl CustomOp3 for LinearOp {
         }
         let mut y = alloc_f32(m * n);
         // y[m, n] = x[m, k] · wᵀ, wᵀ(kk, j) = w[j*k + kk]
-        sgemm_par(
-            m,
-            n,
-            k,
-            &mut y,
-            n,
-            false,
-            x,
-            k,
-            1,
-            w,
-            1,
-            k,
-            gemm_par_for(m, n, k),
-        );
+        sgemm_par(m, n, k, &mut y, n, false, x, k, 1, w, 1, k, gemm_par_for(m, n, k));
         for row in y.chunks_exact_mut(n.max(1)) {
             for (v, bb) in row.iter_mut().zip(b) {
                 let s = *v + *bb;
@@ -1714,11 +1439,7 @@ impl CustomOp3 for LinearOp {
             with_cpu_data(res, |r| {
                 let masked;
                 let dz: &[f32] = if self.relu {
-                    masked = g
-                        .iter()
-                        .zip(r)
-                        .map(|(&gv, &rv)| if rv > 0.0 { gv } else { 0.0 })
-                        .collect::<Vec<f32>>();
+                    masked = g.iter().zip(r).map(|(&gv, &rv)| if rv > 0.0 { gv } else { 0.0 }).collect::<Vec<f32>>();
                     &masked
                 } else {
                     g
@@ -1732,42 +1453,14 @@ impl CustomOp3 for LinearOp {
                 // dw[n, k] = dzᵀ · x
                 let mut dw = alloc_f32(n * k);
                 with_cpu_data(arg1, |x| {
-                    sgemm_par(
-                        n,
-                        k,
-                        m,
-                        &mut dw,
-                        k,
-                        false,
-                        dz,
-                        1,
-                        n,
-                        x,
-                        k,
-                        1,
-                        gemm_par_for(n, k, m),
-                    );
+                    sgemm_par(n, k, m, &mut dw, k, false, dz, 1, n, x, k, 1, gemm_par_for(n, k, m));
                     Ok(())
                 })?;
                 // dx[m, k] = dz · w
                 let dx = if want_dx {
                     let mut dx = alloc_f32(m * k);
                     with_cpu_data(arg2, |w| {
-                        sgemm_par(
-                            m,
-                            k,
-                            n,
-                            &mut dx,
-                            k,
-                            false,
-                            dz,
-                            n,
-                            1,
-                            w,
-                            k,
-                            1,
-                            gemm_par_for(m, k, n),
-                        );
+                        sgemm_par(m, k, n, &mut dx, k, false, dz, n, 1, w, k, 1, gemm_par_for(m, k, n));
                         Ok(())
                     })?;
                     Some(dx)
@@ -1782,11 +1475,7 @@ impl CustomOp3 for LinearOp {
             Some(v) => Some(Tensor::from_vec(v, arg1.shape(), dev)?),
             None => None,
         };
-        Ok((
-            dx,
-            Some(Tensor::from_vec(dw, arg2.shape(), dev)?),
-            Some(Tensor::from_vec(db, arg3.shape(), dev)?),
-        ))
+        Ok((dx, Some(Tensor::from_vec(dw, arg2.shape(), dev)?), Some(Tensor::from_vec(db, arg3.shape(), dev)?)))
     }
 }
 
@@ -1812,17 +1501,7 @@ impl CustomOp1 for PoolOp {
         let in_img = h * w * c;
         par_images(n, &mut out, out_img, Some(&mut arg), out_img, |i0, o, a| {
             let count = o.len() / out_img;
-            bias_act_pool(
-                &x[i0 * in_img..(i0 + count) * in_img],
-                count,
-                h,
-                w,
-                c,
-                &zero,
-                false,
-                o,
-                a,
-            );
+            bias_act_pool(&x[i0 * in_img..(i0 + count) * in_img], count, h, w, c, &zero, false, o, a);
         });
         if let Ok(mut slot) = self.argmax.lock() {
             *slot = Some(arg);
@@ -1833,10 +1512,8 @@ impl CustomOp1 for PoolOp {
     fn bwd(&self, arg: &Tensor, res: &Tensor, grad_res: &Tensor) -> Result<Option<Tensor>> {
         let (n, h, w, c) = arg.dims4()?;
         let grad_res = grad_res.contiguous()?;
-        let saved = self
-            .argmax
-            .lock()
-            .map_err(|_| candle_core::Error::Msg("max_pool2x2: argmax lock poisoned".into()))?;
+        let saved =
+            self.argmax.lock().map_err(|_| candle_core::Error::Msg("max_pool2x2: argmax lock poisoned".into()))?;
         let Some(am) = saved.as_deref() else {
             bail!("max_pool2x2 backward: the forward pass kept no argmax");
         };
@@ -1869,9 +1546,7 @@ mod tests {
         // centre tap = 1 on the diagonal: conv is the identity, bias 0, no relu/pool
         let dev = Device::Cpu;
         let (n, h, w, c) = (2, 4, 6, 3);
-        let x: Vec<f32> = (0..n * h * w * c)
-            .map(|i| (i as f32 * 0.37).sin())
-            .collect();
+        let x: Vec<f32> = (0..n * h * w * c).map(|i| (i as f32 * 0.37).sin()).collect();
         let mut wt = vec![0f32; c * c * 9];
         for i in 0..c {
             wt[(i * c + i) * 9 + 4] = 1.0;
@@ -1879,16 +1554,7 @@ mod tests {
         let xt = Tensor::from_vec(x.clone(), (n, h, w, c), &dev).unwrap();
         let wt = Tensor::from_vec(wt, (c, c, 3, 3), &dev).unwrap();
         let b = Tensor::zeros(c, DType::F32, &dev).unwrap();
-        let y = conv3x3_block(
-            &xt,
-            &wt,
-            &b,
-            BlockOptions {
-                relu: false,
-                pool: false,
-            },
-        )
-        .unwrap();
+        let y = conv3x3_block(&xt, &wt, &b, BlockOptions { relu: false, pool: false }).unwrap();
         assert_eq!(y.flatten_all().unwrap().to_vec1::<f32>().unwrap(), x);
     }
 }

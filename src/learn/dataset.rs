@@ -187,7 +187,11 @@ impl Dataset {
             return Err(format!("images.u8 holds {} bytes, expected {} (truncated?)", images.len(), meta.count * per));
         }
         if labels.len() != meta.count * LABEL_FIELDS * 8 {
-            return Err(format!("labels.f64 holds {} bytes, expected {} (truncated?)", labels.len(), meta.count * LABEL_FIELDS * 8));
+            return Err(format!(
+                "labels.f64 holds {} bytes, expected {} (truncated?)",
+                labels.len(),
+                meta.count * LABEL_FIELDS * 8
+            ));
         }
         if sha256_hex(&images) != meta.images_sha256 {
             return Err("images.u8 checksum mismatch (corrupted)".into());
@@ -195,7 +199,8 @@ impl Dataset {
         if sha256_hex(&labels) != meta.labels_sha256 {
             return Err("labels.f64 checksum mismatch (corrupted)".into());
         }
-        let vals: Vec<f64> = labels.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect();
+        let vals: Vec<f64> =
+            labels.chunks_exact(8).map(|c| f64::from_le_bytes(c.try_into().unwrap_or([0; 8]))).collect();
         let samples = vals.chunks_exact(LABEL_FIELDS).map(Sample::from_fields).collect();
         Ok(Dataset { meta, images, samples })
     }
@@ -237,11 +242,17 @@ pub fn default_cache_dir() -> PathBuf {
 /// Checks that `dir` can be created and written, with an error that names it.
 pub fn ensure_writable(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| {
-        Error::Invalid(format!("cache directory {} cannot be created ({e}); pass another with --cache DIR", dir.display()))
+        Error::Invalid(format!(
+            "cache directory {} cannot be created ({e}); pass another with --cache DIR",
+            dir.display()
+        ))
     })?;
     let probe = dir.join(format!(".write-test-{}", std::process::id()));
     std::fs::write(&probe, b"ok").map_err(|e| {
-        Error::Invalid(format!("cache directory {} is not writable ({e}); pass another with --cache DIR", dir.display()))
+        Error::Invalid(format!(
+            "cache directory {} is not writable ({e}); pass another with --cache DIR",
+            dir.display()
+        ))
     })?;
     let _ = std::fs::remove_file(probe);
     Ok(())

@@ -30,9 +30,7 @@ use std::cell::RefCell;
 use std::path::Path;
 
 use candle_core::backprop::GradStore;
-use candle_core::{
-    bail, CpuStorage, DType, Device, InplaceOp2, Layout, Module, Result, Tensor, Var,
-};
+use candle_core::{bail, CpuStorage, DType, Device, InplaceOp2, Layout, Module, Result, Tensor, Var};
 use candle_nn::{Conv2d, Conv2dConfig, Linear, VarMap};
 use rand::Rng;
 use rand::SeedableRng;
@@ -86,10 +84,7 @@ impl Default for NetConfig {
 impl NetConfig {
     /// The "wide" variant: channels 32/64/64/128, everything else default.
     pub fn wide() -> Self {
-        Self {
-            channels: [32, 64, 64, 128],
-            ..Self::default()
-        }
+        Self { channels: [32, 64, 64, 128], ..Self::default() }
     }
 
     /// Length of the feature vector entering the first fully connected layer.
@@ -168,26 +163,14 @@ impl Net {
         let mut fin = cfg.feature_len();
         let outs = [cfg.hidden[0], cfg.hidden[1], cfg.hidden[2], OUTPUTS];
         for (i, &fout) in outs.iter().enumerate() {
-            let gain = if i + 1 == outs.len() {
-                1.0
-            } else {
-                2f32.sqrt()
-            };
+            let gain = if i + 1 == outs.len() { 1.0 } else { 2f32.sqrt() };
             let w = uniform_init(&mut rng, fout * fin, fin, gain);
             let w = add(format!("fc{i}.weight"), w, &[fout, fin])?;
             let b = add(format!("fc{i}.bias"), vec![0.0; fout], &[fout])?;
             fcs.push((w, b));
             fin = fout;
         }
-        Ok(Self {
-            cfg,
-            conv_impl,
-            varmap,
-            vars,
-            convs,
-            fcs,
-            device,
-        })
+        Ok(Self { cfg, conv_impl, varmap, vars, convs, fcs, device })
     }
 
     /// The network's configuration.
@@ -232,27 +215,16 @@ impl Net {
 
     /// Conv features `[n, feature_len]` (h, w, c order, then the height if configured).
     /// `grad`: build the autograd graph (training) or not (inference).
-    pub fn features(
-        &self,
-        images: &Tensor,
-        heights: Option<&Tensor>,
-        grad: bool,
-    ) -> Result<Tensor> {
+    pub fn features(&self, images: &Tensor, heights: Option<&Tensor>, grad: bool) -> Result<Tensor> {
         let (n, h, w, c) = images.dims4()?;
         if h != IMAGE_SIZE || w != IMAGE_SIZE || c != 3 {
-            bail!(
-                "Net: images must be [n, {IMAGE_SIZE}, {IMAGE_SIZE}, 3] (NHWC), got {:?}",
-                images.dims()
-            );
+            bail!("Net: images must be [n, {IMAGE_SIZE}, {IMAGE_SIZE}, 3] (NHWC), got {:?}", images.dims());
         }
         let param = |t: &Tensor| if grad { t.clone() } else { t.detach() };
         let feat = match self.conv_impl {
             ConvImpl::Fast => conv_trunk(images, &self.convs, grad)?.reshape((n, ()))?,
             ConvImpl::Stock => {
-                let cfg = Conv2dConfig {
-                    padding: 1,
-                    ..Default::default()
-                };
+                let cfg = Conv2dConfig { padding: 1, ..Default::default() };
                 let mut x = images.permute((0, 3, 1, 2))?.contiguous()?;
                 for (wt, b) in &self.convs {
                     let conv = Conv2d::new(param(wt), Some(param(b)), cfg);
@@ -275,32 +247,17 @@ impl Net {
     }
 
     /// Fully connected head on features: raw outputs `[m, 4]`; dropout iff `dropout` is given.
-    pub fn head(
-        &self,
-        feat: &Tensor,
-        dropout: Option<&mut ChaCha8Rng>,
-        grad: bool,
-    ) -> Result<Tensor> {
+    pub fn head(&self, feat: &Tensor, dropout: Option<&mut ChaCha8Rng>, grad: bool) -> Result<Tensor> {
         self.fc_layers(feat, 0, dropout, grad)
     }
 
     /// Fully connected layers `first..` on `x` (ReLU, then dropout iff `dropout` is given,
     /// after each but the last).
-    fn fc_layers(
-        &self,
-        x: &Tensor,
-        first: usize,
-        mut dropout: Option<&mut ChaCha8Rng>,
-        grad: bool,
-    ) -> Result<Tensor> {
+    fn fc_layers(&self, x: &Tensor, first: usize, mut dropout: Option<&mut ChaCha8Rng>, grad: bool) -> Result<Tensor> {
         let mut x = x.clone();
         let last = self.fcs.len() - 1;
         for (i, (wt, b)) in self.fcs.iter().enumerate().skip(first) {
-            let (wt, b) = if grad {
-                (wt.clone(), b.clone())
-            } else {
-                (wt.detach(), b.detach())
-            };
+            let (wt, b) = if grad { (wt.clone(), b.clone()) } else { (wt.detach(), b.detach()) };
             x = match self.conv_impl {
                 ConvImpl::Fast => linear(&x, &wt, &b, i < last, grad)?,
                 ConvImpl::Stock => {
@@ -327,9 +284,7 @@ impl Net {
             return Ok(x.clone());
         }
         let keep = 1.0 / (1.0 - p);
-        let mask: Vec<f32> = (0..x.elem_count())
-            .map(|_| if rng.gen::<f32>() < p { 0.0 } else { keep })
-            .collect();
+        let mask: Vec<f32> = (0..x.elem_count()).map(|_| if rng.gen::<f32>() < p { 0.0 } else { keep }).collect();
         x.mul(&Tensor::from_vec(mask, x.shape(), &self.device)?)
     }
 
@@ -393,15 +348,10 @@ impl Net {
         let (w0, b0) = &self.fcs[0];
         let h1 = match self.conv_impl {
             ConvImpl::Fast => linear(feat, w0, b0, true, false)?,
-            ConvImpl::Stock => Linear::new(w0.detach(), Some(b0.detach()))
-                .forward(feat)?
-                .relu()?,
+            ConvImpl::Stock => Linear::new(w0.detach(), Some(b0.detach())).forward(feat)?.relu()?,
         };
         let (n, f) = h1.dims2()?;
-        let rep = h1
-            .unsqueeze(1)?
-            .broadcast_as((n, k, f))?
-            .reshape((n * k, f))?;
+        let rep = h1.unsqueeze(1)?.broadcast_as((n, k, f))?.reshape((n * k, f))?;
         let rep = self.apply_dropout(&rep, rng)?;
         let raw = self.fc_layers(&rep, 1, Some(rng), false)?;
         self.to_pose(&raw)?.reshape((n, k, OUTPUTS))
@@ -412,38 +362,29 @@ impl Net {
 /// each, row-major, top row first, RGB interleaved). With `jitter = Some((a, rng))` each image
 /// gets one additive offset per channel, uniform in [−a, a] (the author uses a = 0.1), and the
 /// result is clamped to [0, 1].
-pub fn images_to_tensor<I: AsRef<[u8]>>(
-    images: &[I],
-    jitter: Option<(f32, &mut ChaCha8Rng)>,
-) -> Result<Tensor> {
+pub fn images_to_tensor<I: AsRef<[u8]>>(images: &[I], jitter: Option<(f32, &mut ChaCha8Rng)>) -> Result<Tensor> {
     let n = images.len();
     let mut data = Vec::with_capacity(n * IMAGE_BYTES);
     let mut jitter = jitter;
     for (i, img) in images.iter().enumerate() {
         let img = img.as_ref();
         if img.len() != IMAGE_BYTES {
-            bail!(
-                "images_to_tensor: image {i} has {} bytes, expected {IMAGE_BYTES}",
-                img.len()
-            );
+            bail!("images_to_tensor: image {i} has {} bytes, expected {IMAGE_BYTES}", img.len());
         }
         let offs = match jitter.as_mut() {
             Some((a, rng)) if *a > 0.0 => {
                 let a = *a;
-                [
-                    rng.gen_range(-a..=a),
-                    rng.gen_range(-a..=a),
-                    rng.gen_range(-a..=a),
-                ]
+                [rng.gen_range(-a..=a), rng.gen_range(-a..=a), rng.gen_range(-a..=a)]
             }
             _ => [0.0; 3],
         };
         if offs == [0.0; 3] {
             data.extend(img.iter().map(|&b| b as f32 * (1.0 / 255.0)));
         } else {
-            data.extend(img.chunks_exact(3).flat_map(|px| {
-                [0, 1, 2].map(|c| (px[c] as f32 * (1.0 / 255.0) + offs[c]).clamp(0.0, 1.0))
-            }));
+            data.extend(
+                img.chunks_exact(3)
+                    .flat_map(|px| [0, 1, 2].map(|c| (px[c] as f32 * (1.0 / 255.0) + offs[c]).clamp(0.0, 1.0))),
+            );
         }
     }
     Tensor::from_vec(data, (n, IMAGE_SIZE, IMAGE_SIZE, 3), &Device::Cpu)
@@ -476,12 +417,7 @@ pub struct AdamConfig {
 
 impl Default for AdamConfig {
     fn default() -> Self {
-        Self {
-            lr: 1e-3,
-            beta1: 0.9,
-            beta2: 0.999,
-            eps: 1e-8,
-        }
+        Self { lr: 1e-3, beta1: 0.9, beta2: 0.999, eps: 1e-8 }
     }
 }
 
@@ -529,8 +465,7 @@ impl InplaceOp2 for AdamUpdate<'_> {
     }
 
     fn cpu_fwd(&self, th: &mut CpuStorage, lt: &Layout, g: &CpuStorage, lg: &Layout) -> Result<()> {
-        let (Some((t0, t1)), Some((g0, g1))) = (lt.contiguous_offsets(), lg.contiguous_offsets())
-        else {
+        let (Some((t0, t1)), Some((g0, g1))) = (lt.contiguous_offsets(), lg.contiguous_offsets()) else {
             bail!("Adam: parameter or gradient is not contiguous");
         };
         let th = match th {
@@ -554,13 +489,7 @@ impl Adam {
     pub fn new(vars: Vec<Var>, cfg: AdamConfig) -> Self {
         let m = vars.iter().map(|v| vec![0f32; v.elem_count()]).collect();
         let v = vars.iter().map(|v| vec![0f32; v.elem_count()]).collect();
-        Self {
-            cfg,
-            vars,
-            m,
-            v,
-            t: 0,
-        }
+        Self { cfg, vars, m, v, t: 0 }
     }
 
     /// The hyper-parameters.
@@ -584,12 +513,7 @@ impl Adam {
         let step = (c.lr / bc1) as f32;
         let inv_sqrt_bc2 = (1.0 / bc2.sqrt()) as f32;
         let eps = c.eps as f32;
-        for ((var, m), v) in self
-            .vars
-            .iter()
-            .zip(self.m.iter_mut())
-            .zip(self.v.iter_mut())
-        {
+        for ((var, m), v) in self.vars.iter().zip(self.m.iter_mut()).zip(self.v.iter_mut()) {
             let Some(g) = grads.get(var.as_tensor()) else {
                 continue;
             };
@@ -619,21 +543,12 @@ impl Trainer {
     /// Trains `net` with Adam; `seed` drives the dropout masks.
     pub fn new(net: Net, adam: AdamConfig, seed: u64) -> Self {
         let vars = net.vars.iter().map(|(_, v)| v.clone()).collect();
-        Self {
-            net,
-            adam: Adam::new(vars, adam),
-            rng: ChaCha8Rng::seed_from_u64(seed),
-        }
+        Self { net, adam: Adam::new(vars, adam), rng: ChaCha8Rng::seed_from_u64(seed) }
     }
 
     /// One Adam step on a minibatch (images `[n,64,64,3]`, heights `[n,1]` if configured,
     /// targets `[n,4]` in metres / sin / cos); returns the minibatch loss before the step.
-    pub fn train_step(
-        &mut self,
-        images: &Tensor,
-        heights: Option<&Tensor>,
-        targets: &Tensor,
-    ) -> Result<f32> {
+    pub fn train_step(&mut self, images: &Tensor, heights: Option<&Tensor>, targets: &Tensor) -> Result<f32> {
         let raw = self.net.forward(images, heights, Some(&mut self.rng))?;
         let loss = self.net.loss(&raw, targets)?;
         let grads = loss.backward()?;
@@ -642,12 +557,7 @@ impl Trainer {
     }
 
     /// Loss without dropout and without gradients (validation / early stopping).
-    pub fn eval_loss(
-        &self,
-        images: &Tensor,
-        heights: Option<&Tensor>,
-        targets: &Tensor,
-    ) -> Result<f32> {
+    pub fn eval_loss(&self, images: &Tensor, heights: Option<&Tensor>, targets: &Tensor) -> Result<f32> {
         let feat = self.net.features(images, heights, false)?;
         let raw = self.net.head(&feat, None, false)?;
         self.net.loss(&raw, targets)?.to_scalar::<f32>()
@@ -680,12 +590,9 @@ mod tests {
 
     fn batch(n: usize, seed: u64) -> (Tensor, Tensor, Tensor) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        let imgs: Vec<Vec<u8>> = (0..n)
-            .map(|_| (0..IMAGE_BYTES).map(|_| rng.gen()).collect())
-            .collect();
+        let imgs: Vec<Vec<u8>> = (0..n).map(|_| (0..IMAGE_BYTES).map(|_| rng.gen()).collect()).collect();
         let x = images_to_tensor(&imgs, None).unwrap();
-        let h =
-            heights_to_tensor(&(0..n).map(|i| 0.1 + 0.01 * i as f32).collect::<Vec<_>>()).unwrap();
+        let h = heights_to_tensor(&(0..n).map(|i| 0.1 + 0.01 * i as f32).collect::<Vec<_>>()).unwrap();
         let t: Vec<[f32; 4]> = (0..n).map(|i| [0.01 * i as f32, -0.02, 0.5, 0.8]).collect();
         (x, h, targets_to_tensor(&t).unwrap())
     }
@@ -696,10 +603,7 @@ mod tests {
         let s = serde_json::to_string(&cfg).unwrap();
         assert_eq!(serde_json::from_str::<NetConfig>(&s).unwrap(), cfg);
         assert!(serde_json::from_str::<NetConfig>("{\"chanels\": [1,2,3,4]}").is_err());
-        assert_eq!(
-            serde_json::from_str::<NetConfig>("{}").unwrap(),
-            NetConfig::default()
-        );
+        assert_eq!(serde_json::from_str::<NetConfig>("{}").unwrap(), NetConfig::default());
         assert_eq!(NetConfig::default().feature_len(), 1025);
     }
 
@@ -712,12 +616,8 @@ mod tests {
         assert_eq!(p.dims(), &[3, 4]);
         let p2 = net2.predict(&x, Some(&h)).unwrap();
         assert_eq!(p.to_vec2::<f32>().unwrap(), p2.to_vec2::<f32>().unwrap());
-        let mc1 = net
-            .predict_mc(&x, Some(&h), 5, &mut ChaCha8Rng::seed_from_u64(3))
-            .unwrap();
-        let mc2 = net
-            .predict_mc(&x, Some(&h), 5, &mut ChaCha8Rng::seed_from_u64(3))
-            .unwrap();
+        let mc1 = net.predict_mc(&x, Some(&h), 5, &mut ChaCha8Rng::seed_from_u64(3)).unwrap();
+        let mc2 = net.predict_mc(&x, Some(&h), 5, &mut ChaCha8Rng::seed_from_u64(3)).unwrap();
         assert_eq!(mc1.dims(), &[3, 5, 4]);
         assert_eq!(
             mc1.flatten_all().unwrap().to_vec1::<f32>().unwrap(),
@@ -731,22 +631,12 @@ mod tests {
         let (x, h, _) = batch(2, 4);
         let net = Net::new(NetConfig::default(), ConvImpl::Fast, 3).unwrap();
         let k = 7;
-        let mc = net
-            .predict_mc(&x, Some(&h), k, &mut ChaCha8Rng::seed_from_u64(5))
-            .unwrap();
+        let mc = net.predict_mc(&x, Some(&h), k, &mut ChaCha8Rng::seed_from_u64(5)).unwrap();
         // naive: the whole head on k copies of every image's features, same mask order
         let feat = net.features(&x, Some(&h), false).unwrap();
         let (n, f) = feat.dims2().unwrap();
-        let rep = feat
-            .unsqueeze(1)
-            .unwrap()
-            .broadcast_as((n, k, f))
-            .unwrap()
-            .reshape((n * k, f))
-            .unwrap();
-        let raw = net
-            .head(&rep, Some(&mut ChaCha8Rng::seed_from_u64(5)), false)
-            .unwrap();
+        let rep = feat.unsqueeze(1).unwrap().broadcast_as((n, k, f)).unwrap().reshape((n * k, f)).unwrap();
+        let raw = net.head(&rep, Some(&mut ChaCha8Rng::seed_from_u64(5)), false).unwrap();
         let naive = net.to_pose(&raw).unwrap().reshape((n, k, 4)).unwrap();
         let a = mc.flatten_all().unwrap().to_vec1::<f32>().unwrap();
         let b = naive.flatten_all().unwrap().to_vec1::<f32>().unwrap();
@@ -755,19 +645,10 @@ mod tests {
         }
         // the samples differ from each other, and without dropout they equal `predict`
         assert!(a[..4] != a[4..8]);
-        let cfg = NetConfig {
-            dropout: 0.0,
-            ..NetConfig::default()
-        };
+        let cfg = NetConfig { dropout: 0.0, ..NetConfig::default() };
         let net0 = Net::new(cfg, ConvImpl::Fast, 3).unwrap();
-        let mc0 = net0
-            .predict_mc(&x, Some(&h), 3, &mut ChaCha8Rng::seed_from_u64(1))
-            .unwrap();
-        let p0 = net0
-            .predict(&x, Some(&h))
-            .unwrap()
-            .to_vec2::<f32>()
-            .unwrap();
+        let mc0 = net0.predict_mc(&x, Some(&h), 3, &mut ChaCha8Rng::seed_from_u64(1)).unwrap();
+        let p0 = net0.predict(&x, Some(&h)).unwrap().to_vec2::<f32>().unwrap();
         let mc0 = mc0.to_vec3::<f32>().unwrap();
         for (i, row) in mc0.iter().enumerate() {
             for s in row {

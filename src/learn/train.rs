@@ -228,14 +228,16 @@ pub fn val_errors(ds: &Dataset, idx: &[usize], pred: &[[f64; 3]]) -> ValErrors {
     }
     mx /= n;
     my /= n;
-    let near: Vec<(usize, &[f64; 3])> = idx.iter().copied().zip(pred).filter(|(i, _)| ds.samples[*i].dz < 0.1).collect();
+    let near: Vec<(usize, &[f64; 3])> =
+        idx.iter().copied().zip(pred).filter(|(i, _)| ds.samples[*i].dz < 0.1).collect();
     let nn = near.len().max(1) as f64;
     let near_rms = [
         (near.iter().map(|(i, p)| (p[0] - ds.samples[*i].x).powi(2)).sum::<f64>() / nn).sqrt(),
         (near.iter().map(|(i, p)| (p[1] - ds.samples[*i].y).powi(2)).sum::<f64>() / nn).sqrt(),
         (near.iter().map(|(i, p)| wrap(p[2] - ds.samples[*i].yaw).powi(2)).sum::<f64>() / nn).sqrt(),
     ];
-    let var = idx.iter().map(|&i| (ds.samples[i].x - mx).powi(2) + (ds.samples[i].y - my).powi(2)).sum::<f64>() / (2.0 * n);
+    let var =
+        idx.iter().map(|&i| (ds.samples[i].x - mx).powi(2) + (ds.samples[i].y - my).powi(2)).sum::<f64>() / (2.0 * n);
     ValErrors {
         rms_x: (sx / n).sqrt(),
         rms_y: (sy / n).sqrt(),
@@ -254,7 +256,14 @@ pub fn val_errors(ds: &Dataset, idx: &[usize], pred: &[[f64; 3]]) -> ValErrors {
 pub type EpochProgress<'a> = &'a (dyn Fn(usize, usize, f64, f64) + Sync);
 
 /// Trains a network on `ds` ("f" on D, "g" on E) from scratch.
-pub fn train(ds: &Dataset, cfg: &TrainConfig, seed: u64, scene: &str, role: &str, progress: EpochProgress) -> Result<Trained> {
+pub fn train(
+    ds: &Dataset,
+    cfg: &TrainConfig,
+    seed: u64,
+    scene: &str,
+    role: &str,
+    progress: EpochProgress,
+) -> Result<Trained> {
     cfg.validate().map_err(|m| Error::Config { source_name: "train".into(), message: m })?;
     if ds.len() < 2 {
         return Err(Error::Invalid(format!("dataset for {scene} has {} samples; need at least 2", ds.len())));
@@ -289,7 +298,9 @@ pub fn train(ds: &Dataset, cfg: &TrainConfig, seed: u64, scene: &str, role: &str
             let (x, h, y) = batch(ds, chunk, Some((cfg.jitter, &mut rng)))?;
             let l = trainer.train_step(&x, if use_h { Some(&h) } else { None }, &y)?;
             if !l.is_finite() {
-                return Err(Error::Invalid(format!("training {role} for {scene} diverged (loss {l}) at epoch {epoch}; lower train.adam.lr")));
+                return Err(Error::Invalid(format!(
+                    "training {role} for {scene} diverged (loss {l}) at epoch {epoch}; lower train.adam.lr"
+                )));
             }
             sum += l as f64 * chunk.len() as f64;
             cnt += chunk.len();

@@ -49,8 +49,10 @@ pub struct PredictedNet {
 }
 
 fn features(p: &[[f64; 3]]) -> Result<Tensor> {
-    let v: Vec<f32> =
-        p.iter().flat_map(|q| [(q[0] / IN_POS) as f32, (q[1] / IN_POS) as f32, q[2].sin() as f32, q[2].cos() as f32]).collect();
+    let v: Vec<f32> = p
+        .iter()
+        .flat_map(|q| [(q[0] / IN_POS) as f32, (q[1] / IN_POS) as f32, q[2].sin() as f32, q[2].cos() as f32])
+        .collect();
     Ok(Tensor::from_vec(v, (p.len(), 4), &Device::Cpu)?)
 }
 
@@ -78,7 +80,9 @@ impl PredictedNet {
     fn forward(&self, x: &Tensor) -> Result<Tensor> {
         let mut h = x.clone();
         for i in 0..3 {
-            h = h.broadcast_matmul(&self.vars[2 * i].as_tensor().t()?)?.broadcast_add(self.vars[2 * i + 1].as_tensor())?;
+            h = h
+                .broadcast_matmul(&self.vars[2 * i].as_tensor().t()?)?
+                .broadcast_add(self.vars[2 * i + 1].as_tensor())?;
             if i < 2 {
                 h = h.relu()?;
             }
@@ -111,10 +115,7 @@ impl PredictedNet {
             return Ok(vec![]);
         }
         let out = self.forward(&features(pred)?)?.to_vec2::<f32>()?;
-        Ok(out
-            .iter()
-            .map(|r| [0, 1, 2].map(|d| (r[d] as f64 * OUT_SCALE[d]).max(self.cfg.floor[d])))
-            .collect())
+        Ok(out.iter().map(|r| [0, 1, 2].map(|d| (r[d] as f64 * OUT_SCALE[d]).max(self.cfg.floor[d]))).collect())
     }
 
     /// Writes the weights as safetensors.

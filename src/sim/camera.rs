@@ -37,8 +37,11 @@ impl Image {
         let buf = image::RgbImage::from_raw(self.width as u32, self.height as u32, self.rgb.clone())
             .ok_or_else(|| Error::Invalid("image buffer has the wrong size".into()))?;
         let mut png = std::io::Cursor::new(Vec::new());
-        buf.write_to(&mut png, image::ImageFormat::Png)
-            .map_err(|e| Error::Io { op: "encoding", path: path.to_path_buf(), source: std::io::Error::other(e) })?;
+        buf.write_to(&mut png, image::ImageFormat::Png).map_err(|e| Error::Io {
+            op: "encoding",
+            path: path.to_path_buf(),
+            source: std::io::Error::other(e),
+        })?;
         crate::files::write_atomic(path, png.get_ref())
     }
 
@@ -81,8 +84,12 @@ impl Camera {
         let vis = &model.vis().global;
         if width > vis.offwidth as usize || height > vis.offheight as usize {
             return Err(Error::Render {
-                message: format!("{width}×{height} is larger than the model's offscreen buffer {}×{}", vis.offwidth, vis.offheight),
-                hint: "How to fix: raise <visual><global offwidth offheight> in the scene, or ask for a smaller image.".into(),
+                message: format!(
+                    "{width}×{height} is larger than the model's offscreen buffer {}×{}",
+                    vis.offwidth, vis.offheight
+                ),
+                hint: "How to fix: raise <visual><global offwidth offheight> in the scene, or ask for a smaller image."
+                    .into(),
             });
         }
         let mut renderer = MjRenderer::builder()
@@ -92,7 +99,10 @@ impl Camera {
             .rgb(true)
             .depth(false)
             .build(model)
-            .map_err(|e| Error::Render { message: format!("the EGL renderer did not start ({e:?})"), hint: EGL_HINT.into() })?;
+            .map_err(|e| Error::Render {
+                message: format!("the EGL renderer did not start ({e:?})"),
+                hint: EGL_HINT.into(),
+            })?;
         let opts = renderer.opts_mut();
         opts.sitegroup = [0; 6];
         opts.geomgroup = [1, 1, 1, show_group3 as u8, 0, 0];
@@ -118,13 +128,14 @@ impl Camera {
 
     /// Renders the current state into `out` (width·height·3 bytes).
     pub fn render_into<M: ModelType>(&mut self, data: &mut MjData<M>, out: &mut [u8]) -> Result<()> {
-        let fail = |e: mujoco_rs::renderer::RendererError| Error::Render { message: format!("{e:?}"), hint: EGL_HINT.into() };
+        let fail =
+            |e: mujoco_rs::renderer::RendererError| Error::Render { message: format!("{e:?}"), hint: EGL_HINT.into() };
         self.renderer.sync_data(data).map_err(fail)?;
         self.renderer.render().map_err(fail)?;
-        let px = self.renderer.rgb_flat().ok_or_else(|| Error::Render {
-            message: "renderer returned no RGB buffer".into(),
-            hint: String::new(),
-        })?;
+        let px = self
+            .renderer
+            .rgb_flat()
+            .ok_or_else(|| Error::Render { message: "renderer returned no RGB buffer".into(), hint: String::new() })?;
         if out.len() != px.len() {
             return Err(Error::Invalid(format!("render buffer holds {} bytes, image needs {}", out.len(), px.len())));
         }

@@ -69,7 +69,10 @@ pub fn reachability(world: &mut World, n: usize, seed: u64) -> ReachReport {
         rep.max_pos_err = rep.max_pos_err.max(out.pos_err);
         rep.max_rot_err = rep.max_rot_err.max(out.rot_err);
         if !out.converged {
-            rep.failures.push((p, format!("IK did not converge ({:.3} mm, {:.4}°)", out.pos_err * 1e3, out.rot_err.to_degrees())));
+            rep.failures.push((
+                p,
+                format!("IK did not converge ({:.3} mm, {:.4}°)", out.pos_err * 1e3, out.rot_err.to_degrees()),
+            ));
             continue;
         }
         if out.at_limit {

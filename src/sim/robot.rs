@@ -174,7 +174,11 @@ impl Kinematics {
         let nv = self.data.model().ffi().nv as usize;
         let j = Jacobian::from_fn(|r, c| {
             let col = self.handles.dof[c];
-            if r < 3 { jp[r * nv + col] } else { jr[(r - 3) * nv + col] }
+            if r < 3 {
+                jp[r * nv + col]
+            } else {
+                jr[(r - 3) * nv + col]
+            }
         });
         (pose, j)
     }

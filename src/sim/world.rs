@@ -75,7 +75,11 @@ impl World {
         // constant joint speed it lags by (kv/kp)·q̇; commanding q + (kv/kp)·q̇ removes the lag.
         let lead = Joints::from_fn(|i, _| {
             let b = model.actuator_biasprm()[arm.act[i]];
-            if b[1] < 0.0 { b[2] / b[1] } else { 0.0 }
+            if b[1] < 0.0 {
+                b[2] / b[1]
+            } else {
+                0.0
+            }
         });
         let mut w = World {
             model,

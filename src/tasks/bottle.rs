@@ -35,7 +35,8 @@ impl Task for Bottle {
                 ("neck", "radius 12 mm"),
                 ("cap bore", "radius 14.5 mm (12-sided, flat to flat), 17 mm deep: 2.5 mm radial clearance"),
             ],
-            success: "cap centre within 3 mm (horizontal) of the neck axis and 2 mm of its seated height, after release",
+            success:
+                "cap centre within 3 mm (horizontal) of the neck axis and 2 mm of its seated height, after release",
         }
     }
 

@@ -186,7 +186,14 @@ impl Condition {
 
     /// Joint `joint` moved at least `threshold` (rad or m) in direction `sign` from its
     /// reference position in the model (qpos0).
-    pub fn joint_past(names: &Names, label: &str, joint: &str, sign: f64, threshold: f64, unit: Unit) -> Result<Condition> {
+    pub fn joint_past(
+        names: &Names,
+        label: &str,
+        joint: &str,
+        sign: f64,
+        threshold: f64,
+        unit: Unit,
+    ) -> Result<Condition> {
         let qpos = names.scalar_joint(joint)?;
         Ok(Condition::JointPast {
             label: label.into(),
@@ -241,7 +248,12 @@ impl Condition {
                 };
                 Verdict {
                     ok: false,
-                    reason: Some(format!("{label}: {} is {:.1} mm {dir} the region {}", site.1, worst.0 * 1e3, region.1)),
+                    reason: Some(format!(
+                        "{label}: {} is {:.1} mm {dir} the region {}",
+                        site.1,
+                        worst.0 * 1e3,
+                        region.1
+                    )),
                     metrics,
                 }
             }

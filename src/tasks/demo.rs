@@ -165,7 +165,10 @@ impl Demo {
         let mut twists = Vec::with_capacity(f.twists.len());
         for (k, row) in f.twists.iter().enumerate() {
             if let Some(i) = row.iter().position(|x| !x.is_finite()) {
-                return Err(format!("field `twists[{k}]` column {} ({}) is not a finite number ({})", i, COLUMNS[i], row[i]));
+                return Err(format!(
+                    "field `twists[{k}]` column {} ({}) is not a finite number ({})",
+                    i, COLUMNS[i], row[i]
+                ));
             }
             if !(0.0..=GRIPPER_OPEN + 1e-9).contains(&row[6]) {
                 return Err(format!(
@@ -198,7 +201,9 @@ impl Demo {
         s.push_str(&format!("control_hz: {}\n", num(self.control_hz)));
         let o = &self.object_training_pose;
         s.push_str(&format!("object_training_pose: {{x: {}, y: {}, yaw: {}}}\n", num(o.x), num(o.y), num(o.yaw)));
-        for (key, p) in [("bottleneck_in_object", &self.bottleneck_in_object), ("bottleneck_in_robot", &self.bottleneck_in_robot)] {
+        for (key, p) in
+            [("bottleneck_in_object", &self.bottleneck_in_object), ("bottleneck_in_robot", &self.bottleneck_in_robot)]
+        {
             let t = p.translation.vector;
             let q = p.rotation;
             s.push_str(&format!("{key}:\n  position: [{}, {}, {}]\n", exact(t.x), exact(t.y), exact(t.z)));
@@ -208,7 +213,8 @@ impl Demo {
         s.push_str(&format!("rotation_r: [{}, {}, {}, {}]\n", exact(r.w), exact(r.i), exact(r.j), exact(r.k)));
         s.push_str("twists:\n");
         for t in &self.twists {
-            let row: Vec<String> = t.v.iter().chain(t.w.iter()).chain(std::iter::once(&t.gripper)).map(|&x| num(x)).collect();
+            let row: Vec<String> =
+                t.v.iter().chain(t.w.iter()).chain(std::iter::once(&t.gripper)).map(|&x| num(x)).collect();
             s.push_str(&format!("  - [{}]\n", row.join(", ")));
         }
         s
@@ -281,7 +287,9 @@ mod tests {
         let d = sample();
         let back = Demo::from_yaml_str(&d.to_yaml("test\n\nheader"), "t", Some("plug"), &Config::default()).unwrap();
         assert_eq!(back.twists, d.twists);
-        assert!((back.bottleneck_in_robot.translation.vector - d.bottleneck_in_robot.translation.vector).norm() < 1e-15);
+        assert!(
+            (back.bottleneck_in_robot.translation.vector - d.bottleneck_in_robot.translation.vector).norm() < 1e-15
+        );
         assert!(back.rotation_r.angle_to(&d.rotation_r) < 1e-12);
     }
 

@@ -122,10 +122,15 @@ impl TaskEnv {
             Some(grip) => {
                 let body = names.body("tool")?;
                 let weld = names.equality("grasp")?;
-                let free = free_joint(m, body).ok_or_else(|| {
-                    Error::Invalid(format!("scene {}: body 'tool' needs a free joint", task.name()))
-                })?;
-                Some(Tool { body, qpos: m.jnt_qposadr()[free] as usize, dof: m.jnt_dofadr()[free] as usize, weld, grip })
+                let free = free_joint(m, body)
+                    .ok_or_else(|| Error::Invalid(format!("scene {}: body 'tool' needs a free joint", task.name())))?;
+                Some(Tool {
+                    body,
+                    qpos: m.jnt_qposadr()[free] as usize,
+                    dof: m.jnt_dofadr()[free] as usize,
+                    weld,
+                    grip,
+                })
             }
         };
         // The fixture's pose in the file: loose parts are placed relative to it.
@@ -274,9 +279,7 @@ impl TaskEnv {
 
     /// The pose of the held tool's frame (its grasp frame), if the task has one.
     pub fn tool_pose(&self) -> Option<Pose> {
-        self.tool.as_ref().map(|t| {
-            from_mujoco(&self.world.data.xpos()[t.body], &self.world.data.xmat()[t.body])
-        })
+        self.tool.as_ref().map(|t| from_mujoco(&self.world.data.xpos()[t.body], &self.world.data.xmat()[t.body]))
     }
 
     /// Highest point (m above the table) of the object: the fixture's subtree and loose parts.

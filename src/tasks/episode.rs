@@ -112,12 +112,20 @@ pub fn finish_episode(env: &mut TaskEnv, demo: &Demo, opts: &EpisodeOptions) -> 
 }
 
 /// One episode from a reset: the object at `object`, the tcp (and held tool) at `start`.
-pub fn run_episode(env: &mut TaskEnv, demo: &Demo, object: &ObjectPose, start: &EpisodeStart, opts: &EpisodeOptions) -> Result<Outcome> {
+pub fn run_episode(
+    env: &mut TaskEnv,
+    demo: &Demo,
+    object: &ObjectPose,
+    start: &EpisodeStart,
+    opts: &EpisodeOptions,
+) -> Result<Outcome> {
     let b = demo.bottleneck(object);
     let p = match start {
         EpisodeStart::Oracle => b,
         EpisodeStart::Pose(p) => *p,
-        EpisodeStart::Offset(d) => Isometry3::from_parts(Translation3::from(b.translation.vector + Vector3::from(*d)), b.rotation),
+        EpisodeStart::Offset(d) => {
+            Isometry3::from_parts(Translation3::from(b.translation.vector + Vector3::from(*d)), b.rotation)
+        }
     };
     env.reset(object, &p, demo.initial_gripper())?;
     Ok(finish_episode(env, demo, opts))

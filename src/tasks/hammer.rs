@@ -39,7 +39,10 @@ impl Task for Hammer {
             tolerances: &[
                 ("hammer", "0.8 kg head, 24 × 24 mm face, 100 mm from the grip (handle turned 35° in the hand)"),
                 ("nail", "16 × 16 mm head, 20 mm proud; slide with 30 N dry friction, 5 N·s/m damping"),
-                ("strike", "commanded 10 mm past the nail head at ≈ 0.6 m/s; a quarter-speed push of the same path fails"),
+                (
+                    "strike",
+                    "commanded 10 mm past the nail head at ≈ 0.6 m/s; a quarter-speed push of the same path fails",
+                ),
             ],
             success: "nail driven ≥ 10 mm (of its 20 mm)",
         }

@@ -261,8 +261,10 @@ impl ReachObject {
     /// stem, HASH from its absolute path) and loaded once here, so a bad file fails now with
     /// MuJoCo's message and the file's path.
     pub fn from_object_file(path: &Path) -> Result<ReachObject> {
-        let abs = std::fs::canonicalize(path)
-            .map_err(|e| Error::ModelLoad { path: path.to_path_buf(), message: format!("cannot open the object file: {e}") })?;
+        let abs = std::fs::canonicalize(path).map_err(|e| Error::ModelLoad {
+            path: path.to_path_buf(),
+            message: format!("cannot open the object file: {e}"),
+        })?;
         if !abs.is_file() {
             return Err(Error::ModelLoad { path: abs, message: "not a file".into() });
         }
@@ -394,7 +396,6 @@ fn xml_attr(p: &Path) -> String {
 fn sanitize(s: &str) -> String {
     s.chars().map(|c| if c.is_ascii_alphanumeric() || c == '-' || c == '_' { c } else { '_' }).collect()
 }
-
 
 #[cfg(test)]
 mod tests {

@@ -195,12 +195,18 @@ pub fn record(env: &mut TaskEnv, script: &Script, opts: &EpisodeOptions) -> Resu
                 let n = steps(*secs, dt)?;
                 for k in 1..=n {
                     gripper = g0 + (to - g0) * k as f64 / n as f64;
-                    { let here = prev; emit(env, &mut prev, here, gripper); }
+                    {
+                        let here = prev;
+                        emit(env, &mut prev, here, gripper);
+                    }
                 }
             }
             Seg::Wait { secs } => {
                 for _ in 0..steps(*secs, dt)? {
-                    { let here = prev; emit(env, &mut prev, here, gripper); }
+                    {
+                        let here = prev;
+                        emit(env, &mut prev, here, gripper);
+                    }
                 }
             }
         }
