@@ -1,31 +1,31 @@
 //! c2f: a MuJoCo benchmark harness reproducing *Coarse-to-Fine Imitation Learning: Robot
 //! Manipulation from a Single Demonstration* (Johns, ICRA 2021).
 //!
-//! Layers, with dependencies pointing one way (`sim` ← `tasks` ← `learn`, `bench`; `estimate`
-//! depends on nothing of ours; only `cli` sees everything):
+//! Layers, with dependencies pointing one way (`sim` ← `tasks` ← `learn` ← `bench` ← `report`;
+//! `estimate` depends on nothing of ours; `files`, `hash` and `cache` are utilities every layer
+//! may use; only `cli` sees everything):
 //! - [`sim`]: the MuJoCo world, the 7-DOF arm, IK, motion primitives, wrist camera.
-//! - [`learn`]: the CNNs f and g in candle, with fast CPU convolution layers.
-//! - [`tasks`]: the eight imitation tasks and seven reaching objects.
+//! - [`tasks`]: the eight imitation tasks and seven reaching objects, and their [`tasks::setup`].
+//! - [`learn`]: datasets D and E, the CNNs f and g in candle, with fast CPU convolution layers.
 //! - [`estimate`]: bottleneck estimators (pure math, no MuJoCo).
+//! - [`bench`]: the experiment engine (units, seeds, shards) and the runs behind Tables I and II.
+//! - [`report`]: the result files (one writer for both tables), the paper's numbers, the figure.
 //! - [`config`]: typed configuration with defaults, read from YAML.
-//! - [`files`]: atomic writes of everything the harness produces.
-//! - [`bench`]: the benchmarks that regenerate Tables I and II.
+//! - [`cache`]: the one verified, locked cache of work units.
+//! - [`files`]: atomic writes of everything the harness produces; [`hash`]: keys and sub-seeds.
 //! - [`cli`]: the `c2f` command line.
 
 pub mod bench;
+pub mod cache;
 pub mod cli;
 pub mod config;
 pub mod error;
 pub mod estimate;
 pub mod files;
+pub mod hash;
 pub mod learn;
+pub mod report;
 pub mod sim;
 pub mod tasks;
 
 pub use error::{Error, Result};
-
-/// Derives a sub-seed from a run seed and a name (objects, tasks, episodes), so that every part
-/// of a run has its own reproducible random stream.
-pub fn cli_seed(seed: u64, name: &str) -> u64 {
-    name.bytes().fold(seed ^ 0xB0771E, |h, b| h.wrapping_mul(0x100000001B3).wrapping_add(b as u64))
-}

@@ -1,10 +1,13 @@
 //! A quick `bench reaching` end to end: one object, few trajectories, two poses; the four output
 //! files parse, hold every method, and the Oracle reveals only controller error.
 
+use c2f::bench::plan::Seeds;
 use c2f::bench::reaching::{run, ReachingOptions};
 use c2f::bench::Hooks;
+use c2f::cache::Cache;
 use c2f::config::Config;
 use c2f::estimate::Method;
+use c2f::report::Provenance;
 
 #[test]
 fn quick_reaching_bench_writes_every_method() {
@@ -17,14 +20,17 @@ fn quick_reaching_bench_writes_every_method() {
         object_files: vec![],
         poses: 2,
         seed: 3,
+        seeds: Seeds::one(3),
         methods: Method::all().to_vec(),
         mc_samples: 10,
-        out: dir.path().join("out"),
-        cache: dir.path().join("cache"),
+        shard: None,
     };
-    let r = run(&cfg, &opts, &Hooks::silent()).unwrap();
+    let cache = Cache::new(dir.path().join("cache"));
+    let r = run(&cfg, &opts, &cache, &Hooks::silent()).unwrap().expect("no shard: a whole run");
     assert_eq!(r.episodes.len(), 2 * 11);
     let out = dir.path().join("out");
+    let report = c2f::report::reaching::report(&r, Provenance::new(&cfg, 3, &[3])).unwrap();
+    c2f::report::reaching::write(&report, &out).unwrap();
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("reaching.json")).unwrap()).unwrap();
     for key in ["provenance", "objects", "poses_per_object", "methods", "paper", "findings"] {
         assert!(json.get(key).is_some(), "reaching.json lacks {key}");

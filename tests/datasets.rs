@@ -1,11 +1,14 @@
 //! Datasets D and E: labels agree with geometry, collection is deterministic, and the cache is
 //! reused, rebuilt on a config change, and rebuilt when a file is damaged.
 
+use c2f::bench::units::{dataset, dataset_unit, Code};
+use c2f::cache::{Cache, Outcome};
 use c2f::config::Config;
-use c2f::learn::collect::{collect, dataset_inputs, load_or_collect, CacheOutcome, Scene, Setup};
+use c2f::learn::collect::collect;
 use c2f::learn::dataset::Kind;
 use c2f::sim::pose::{vertical, vertical_part, Pose};
 use c2f::sim::World;
+use c2f::tasks::setup::{Scene, Setup};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 
 /// The bare arm scene with its marker block; bottleneck 4 cm above the block.
@@ -24,6 +27,9 @@ impl Setup for Marker {
     fn fingerprint(&self) -> String {
         "arm-v1".into()
     }
+    fn code(&self) -> Vec<String> {
+        vec![]
+    }
 }
 
 fn same(a: &c2f::learn::dataset::Dataset, b: &c2f::learn::dataset::Dataset) -> bool {
@@ -41,7 +47,7 @@ fn small_cfg(n: usize) -> Config {
 fn labels_agree_with_geometry() {
     let cfg = small_cfg(2);
     for kind in [Kind::D, Kind::E] {
-        let ds = collect(&Marker, &cfg, kind, 2, 3, dataset_inputs(&Marker, &cfg, kind, 3), &|_| {}).unwrap();
+        let ds = collect(&Marker, &cfg, kind, 2, 3, &|_| {}).unwrap();
         assert!(ds.len() > 5, "{kind:?}: only {} samples", ds.len());
         let b = Marker.bottleneck();
         let mut worst = (0.0f64, 0.0f64);
@@ -77,51 +83,60 @@ fn labels_agree_with_geometry() {
 #[test]
 fn same_seed_gives_byte_identical_datasets() {
     let cfg = small_cfg(3);
-    let a = collect(&Marker, &cfg, Kind::D, 3, 11, dataset_inputs(&Marker, &cfg, Kind::D, 11), &|_| {}).unwrap();
-    let b = collect(&Marker, &cfg, Kind::D, 3, 11, dataset_inputs(&Marker, &cfg, Kind::D, 11), &|_| {}).unwrap();
+    let a = collect(&Marker, &cfg, Kind::D, 3, 11, &|_| {}).unwrap();
+    let b = collect(&Marker, &cfg, Kind::D, 3, 11, &|_| {}).unwrap();
     assert!(a.images == b.images, "images differ");
     assert!(a.samples == b.samples, "labels differ");
-    assert_eq!(a.meta.images_sha256, b.meta.images_sha256);
-    let c = collect(&Marker, &cfg, Kind::D, 3, 12, dataset_inputs(&Marker, &cfg, Kind::D, 12), &|_| {}).unwrap();
+    let c = collect(&Marker, &cfg, Kind::D, 3, 12, &|_| {}).unwrap();
     assert!(a.samples != c.samples, "another seed must give other trajectories");
+}
+
+/// The dataset unit of `cfg` in `cache` and what the cache did for it.
+fn get(cache: &Cache, cfg: &Config) -> (c2f::learn::dataset::Dataset, Outcome) {
+    let ds = dataset(cache, Code::built(), &Marker, cfg, Kind::E, 5, &|_| {}).unwrap();
+    (ds, cache.events().last().unwrap().outcome.clone())
 }
 
 #[test]
 fn cache_is_reused_rebuilt_on_change_and_on_damage() {
     let dir = tempfile::tempdir().unwrap();
+    let cache = Cache::new(dir.path());
     let cfg = small_cfg(2);
-    let (a, o) = load_or_collect(&Marker, &cfg, Kind::E, 5, dir.path(), &|_| {}).unwrap();
-    assert_eq!(o, CacheOutcome::Collected);
-    let (b, o) = load_or_collect(&Marker, &cfg, Kind::E, 5, dir.path(), &|_| {}).unwrap();
-    assert_eq!(o, CacheOutcome::Reused);
+    let (a, o) = get(&cache, &cfg);
+    assert_eq!(o, Outcome::Built);
+    let (b, o) = get(&cache, &cfg);
+    assert_eq!(o, Outcome::Reused);
     assert!(same(&a, &b));
-    // A changed configuration gets its own key: collected, not reused.
+    // A changed configuration gets its own key: built, not reused.
     let mut cfg2 = cfg.clone();
     cfg2.collect.e_target_pos = 0.01;
-    let (_, o) = load_or_collect(&Marker, &cfg2, Kind::E, 5, dir.path(), &|_| {}).unwrap();
-    assert_eq!(o, CacheOutcome::Collected);
+    let (_, o) = get(&cache, &cfg2);
+    assert_eq!(o, Outcome::Built);
+    // The other dataset's trajectory count is not part of E's key.
+    let mut cfg3 = cfg.clone();
+    cfg3.collect.trajectories_d = 7;
+    assert_eq!(get(&cache, &cfg3).1, Outcome::Reused);
     // Damage: truncate the images file, then flip a byte in the labels.
-    let key = c2f::learn::dataset::key_of(&dataset_inputs(&Marker, &cfg, Kind::E, 5));
-    let ddir = c2f::learn::collect::dataset_dir(dir.path(), &Marker, Kind::E, &key);
+    let ddir = cache.dir(&dataset_unit(Code::built(), &Marker, &cfg, Kind::E, 5));
     let img = ddir.join("images.u8");
     let bytes = std::fs::read(&img).unwrap();
     std::fs::write(&img, &bytes[..bytes.len() - 100]).unwrap();
-    let (c, o) = load_or_collect(&Marker, &cfg, Kind::E, 5, dir.path(), &|_| {}).unwrap();
-    assert!(matches!(&o, CacheOutcome::Rebuilt(why) if why.contains("truncated")), "{o:?}");
+    let (c, o) = get(&cache, &cfg);
+    assert!(matches!(&o, Outcome::Rebuilt(why) if why.contains("images.u8")), "{o:?}");
     assert!(same(&c, &a));
     let lab = ddir.join("labels.f64");
     let mut bytes = std::fs::read(&lab).unwrap();
     bytes[17] ^= 0x40;
     std::fs::write(&lab, &bytes).unwrap();
-    let (d, o) = load_or_collect(&Marker, &cfg, Kind::E, 5, dir.path(), &|_| {}).unwrap();
-    assert!(matches!(&o, CacheOutcome::Rebuilt(why) if why.contains("checksum")), "{o:?}");
+    let (d, o) = get(&cache, &cfg);
+    assert!(matches!(&o, Outcome::Rebuilt(why) if why.contains("labels.f64")), "{o:?}");
     assert!(same(&d, &a));
 }
 
 #[test]
 fn zero_trajectories_is_an_error() {
     let cfg = small_cfg(1);
-    let e = collect(&Marker, &cfg, Kind::D, 0, 1, serde_json::json!({}), &|_| {}).unwrap_err();
+    let e = collect(&Marker, &cfg, Kind::D, 0, 1, &|_| {}).unwrap_err();
     assert!(e.to_string().contains("at least 1"), "{e}");
     let e = Config::from_yaml_str("collect:\n  trajectories_d: 0\n", "x.yaml").unwrap_err();
     assert!(e.to_string().contains("trajectories_d"), "{e}");
@@ -132,6 +147,7 @@ fn unwritable_cache_dir_is_a_clear_error() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("not-a-dir");
     std::fs::write(&file, b"x").unwrap();
-    let e = load_or_collect(&Marker, &small_cfg(1), Kind::E, 1, &file.join("sub"), &|_| {}).unwrap_err();
+    let cache = Cache::new(file.join("sub"));
+    let e = dataset(&cache, Code::built(), &Marker, &small_cfg(1), Kind::E, 1, &|_| {}).unwrap_err();
     assert!(e.to_string().contains("cache directory") && e.to_string().contains("--cache"), "{e}");
 }

@@ -2,11 +2,11 @@
 //! error well below the spread of its labels, and the same seed gives identical weights.
 
 use c2f::config::Config;
-use c2f::learn::collect::{collect, dataset_inputs};
+use c2f::learn::collect::collect;
 use c2f::learn::dataset::Kind;
-use c2f::learn::setups::ReachSetup;
 use c2f::learn::train::train;
 use c2f::tasks::reach::ReachObject;
+use c2f::tasks::setup::ReachSetup;
 
 #[test]
 fn quick_training_learns_the_bottleneck() {
@@ -14,7 +14,7 @@ fn quick_training_learns_the_bottleneck() {
     cfg.train.max_epochs = 12;
     cfg.train.patience = 12;
     let setup = ReachSetup::new(ReachObject::named("stapler").unwrap(), &cfg, 1).unwrap();
-    let ds = collect(&setup, &cfg, Kind::D, 25, 1, dataset_inputs(&setup, &cfg, Kind::D, 1), &|_| {}).unwrap();
+    let ds = collect(&setup, &cfg, Kind::D, 25, 1, &|_| {}).unwrap();
     let t = train(&ds, &cfg.train, 1, "stapler", "f", &|_, _, _, _| {}).unwrap();
     let v = t.info.val;
     eprintln!(
@@ -42,7 +42,7 @@ fn same_seed_gives_identical_weights() {
     let mut cfg = Config::default();
     cfg.train.max_epochs = 2;
     let setup = ReachSetup::new(ReachObject::named("mug").unwrap(), &cfg, 2).unwrap();
-    let ds = collect(&setup, &cfg, Kind::E, 3, 2, dataset_inputs(&setup, &cfg, Kind::E, 2), &|_| {}).unwrap();
+    let ds = collect(&setup, &cfg, Kind::E, 3, 2, &|_| {}).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let mut files = Vec::new();
     for (i, seed) in [5u64, 5, 6].iter().enumerate() {

@@ -1,12 +1,13 @@
 //! The benchmarks that regenerate the paper's tables: the approach trajectory shared by both,
-//! `bench reaching` (Table I), `bench imitation` (Table II), its figure, and the result files'
-//! provenance.
+//! the experiment engine (work units and their keys, training seeds, shards), `bench reaching`
+//! (Table I) and `bench imitation` (Table II). The tables themselves are written by
+//! [`crate::report`].
 
 pub mod approach;
-pub mod figure;
 pub mod imitation;
+pub mod plan;
 pub mod reaching;
-pub mod report;
+pub mod units;
 
 /// Progress hooks of a benchmark run (the command line draws bars with them; tests pass no-ops).
 pub struct Hooks<'a> {

@@ -1,14 +1,19 @@
-//! `bench reaching` (and later `bench imitation`): progress bars, stage timings, result files.
+//! `bench reaching`, `bench imitation` and `merge`: progress bars, the cache, shards, stage
+//! timings, result files.
 
 use std::path::PathBuf;
+use std::time::Instant;
 
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 
+use crate::bench::plan::Shard;
 use crate::bench::reaching::{self, ReachingOptions};
 use crate::bench::Hooks;
+use crate::cache::{Cache, Policy};
 use crate::cli::LearnArgs;
 use crate::config::Config;
 use crate::estimate::Method;
+use crate::report::Provenance;
 
 /// Options of `bench reaching`.
 #[derive(Debug, clap::Args)]
@@ -29,9 +34,13 @@ pub struct ReachingArgs {
     /// Output directory of reaching.{md,csv,tex,json}.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
-    /// Seed, trajectories, --quick (here also at most 2 poses) and cache.
+    /// Seeds, trajectories, --quick (here also at most 2 poses), cache and shard.
     #[command(flatten)]
     pub common: LearnArgs,
+    /// Run only shard i of n (1-based) of the units into the cache and write no tables; `c2f
+    /// merge reaching` with the same options writes them once every shard is done.
+    #[arg(long, value_name = "i/n")]
+    pub shard: Option<Shard>,
 }
 
 fn style() -> ProgressStyle {
@@ -74,9 +83,44 @@ fn with_bars<R>(trajectories: u64, f: impl FnOnce(&Hooks) -> R) -> R {
     r
 }
 
-/// `c2f bench reaching`.
-pub fn reaching(mut cfg: Config, a: &ReachingArgs) -> anyhow::Result<()> {
-    let cache = a.common.apply(&mut cfg)?;
+/// The run's cache: building what it lacks, or (`merge`) requiring every unit.
+fn open_cache(dir: PathBuf, merge: bool, shard: Option<Shard>) -> anyhow::Result<Cache> {
+    if merge && shard.is_some() {
+        anyhow::bail!("`merge` writes the tables from every shard's units; drop --shard");
+    }
+    let policy = if merge { Policy::Require } else { Policy::Build };
+    Ok(Cache::new(dir).with_policy(policy).with_notify(Box::new(|m| eprintln!("{m}"))))
+}
+
+/// The provenance of a finished run.
+fn provenance(
+    cfg: &Config,
+    seed: u64,
+    seeds: &[u64],
+    stages: &[(String, f64)],
+    t0: Instant,
+    cache: &Cache,
+) -> Provenance {
+    let mut p = Provenance::new(cfg, seed, seeds);
+    p.stages = stages.to_vec();
+    p.wall_time_s = t0.elapsed().as_secs_f64();
+    (p.units_reused, p.units_built) = cache.counts();
+    p
+}
+
+fn shard_done(shard: Shard, cache: &Cache, bench: &str) {
+    let (reused, built) = cache.counts();
+    println!(
+        "shard {shard}: {built} units built, {reused} read from {}; when every shard is done, `c2f merge {bench}` with \
+         the same options writes the tables",
+        cache.root().display()
+    );
+}
+
+/// `c2f bench reaching` (`merge`: from a cache the shards filled).
+pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Result<()> {
+    let t0 = Instant::now();
+    let cache = open_cache(a.common.apply(&mut cfg)?, merge, a.shard)?;
     let poses = if a.common.quick { a.poses.min(2) } else { a.poses };
     let objects = match (&a.objects, a.object_files.is_empty()) {
         (Some(o), _) => o.clone(),
@@ -92,12 +136,19 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs) -> anyhow::Result<()> {
         object_files: a.object_files.clone(),
         poses,
         seed: a.common.seed,
+        seeds: a.common.seeds()?,
         methods,
         mc_samples: 50,
-        out: a.out.clone(),
-        cache,
+        shard: a.shard,
     };
-    let r = with_bars(cfg.collect.trajectories_d as u64, |hooks| reaching::run(&cfg, &opts, hooks))?;
+    let run = with_bars(cfg.collect.trajectories_d as u64, |hooks| reaching::run(&cfg, &opts, &cache, hooks))?;
+    let Some(run) = run else {
+        shard_done(a.shard.unwrap_or(Shard { index: 1, count: 1 }), &cache, "reaching");
+        return Ok(());
+    };
+    let prov = provenance(&cfg, run.seed, &run.seeds, &run.stages, t0, &cache);
+    let r = crate::report::reaching::report(&run, prov)?;
+    crate::report::reaching::write(&r, &a.out)?;
     println!("{:24} {:>9} {:>9} {:>9} {:>9}", "method", "pos mm", "ori °", "paper mm", "paper °");
     for m in &r.methods {
         let p = r.paper.iter().find(|p| p.name == m.name);
@@ -114,8 +165,14 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs) -> anyhow::Result<()> {
         println!("{}: {} — {}", if f.holds { "holds" } else { "does not hold" }, f.claim, f.evidence);
     }
     let st: Vec<String> = r.provenance.stages.iter().map(|(s, t)| format!("{s} {t:.1} s")).collect();
-    println!("stages: {}; total {:.1} s", st.join(", "), r.provenance.wall_time_s);
-    println!("wrote {}/reaching.{{md,csv,tex,json}}", opts.out.display());
+    println!(
+        "stages: {}; total {:.1} s; cache units: {} reused, {} built",
+        st.join(", "),
+        r.provenance.wall_time_s,
+        r.provenance.units_reused,
+        r.provenance.units_built
+    );
+    println!("wrote {}/reaching.{{md,csv,tex,json}}", a.out.display());
     Ok(())
 }
 
@@ -137,28 +194,40 @@ pub struct ImitationArgs {
     /// Directory of the demo files (default: assets/demos).
     #[arg(long)]
     pub demos: Option<PathBuf>,
-    /// Seed, trajectories, --quick (here also at most 3 poses) and cache.
+    /// Seeds, trajectories, --quick (here also at most 3 poses) and cache.
     #[command(flatten)]
     pub common: LearnArgs,
+    /// Run only shard i of n (1-based) of the units into the cache and write no tables; `c2f
+    /// merge imitation` with the same options writes them once every shard is done.
+    #[arg(long, value_name = "i/n")]
+    pub shard: Option<Shard>,
 }
 
-/// `c2f bench imitation`.
-pub fn imitation(mut cfg: Config, a: &ImitationArgs) -> anyhow::Result<()> {
+/// `c2f bench imitation` (`merge`: from a cache the shards filled).
+pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Result<()> {
     use crate::bench::imitation::{self, ImitationOptions};
-    let cache = a.common.apply(&mut cfg)?;
+    let t0 = Instant::now();
+    let cache = open_cache(a.common.apply(&mut cfg)?, merge, a.shard)?;
     let poses = if a.common.quick { a.poses.min(3) } else { a.poses };
     let opts = ImitationOptions {
         tasks: a.tasks.clone().unwrap_or_else(crate::tasks::names),
         poses,
         seed: a.common.seed,
+        seeds: a.common.seeds()?,
         methods: vec![],
-        out: a.out.clone(),
-        cache,
         demos: a.demos.clone().unwrap_or_else(super::tasks::default_demo_dir),
         record: a.record.clone(),
+        shard: a.shard,
     };
     let ntraj = cfg.collect.trajectories_d.max(cfg.collect.trajectories_e) as u64;
-    let r = with_bars(ntraj, |hooks| imitation::run(&cfg, &opts, hooks))?;
+    let run = with_bars(ntraj, |hooks| imitation::run(&cfg, &opts, &cache, hooks))?;
+    let Some(run) = run else {
+        shard_done(a.shard.unwrap_or(Shard { index: 1, count: 1 }), &cache, "imitation");
+        return Ok(());
+    };
+    let prov = provenance(&cfg, run.seed, &run.seeds, &run.stages, t0, &cache);
+    let r = crate::report::imitation::report(&run, prov)?;
+    crate::report::imitation::write(&r, &a.out)?;
     print!("{:30}", "method");
     for t in &r.tasks {
         print!(" {:>11}", t);
@@ -176,11 +245,12 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs) -> anyhow::Result<()> {
     }
     let st: Vec<String> = r.provenance.stages.iter().map(|(s, t)| format!("{s} {t:.1} s")).collect();
     println!(
-        "stages: {}; total {:.1} s; {} episodes resumed from the cache",
+        "stages: {}; total {:.1} s; cache units: {} reused, {} built",
         st.join(", "),
         r.provenance.wall_time_s,
-        r.resumed
+        r.provenance.units_reused,
+        r.provenance.units_built
     );
-    println!("wrote {}/imitation.{{md,csv,tex,json,png}}", opts.out.display());
+    println!("wrote {}/imitation.{{md,csv,tex,json,png}}", a.out.display());
     Ok(())
 }

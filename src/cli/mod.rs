@@ -93,6 +93,10 @@ pub enum Command {
     /// Regenerate one of the paper's tables in simulation.
     #[command(subcommand)]
     Bench(BenchCommand),
+    /// Write a table from a cache that `bench ... --shard i/n` runs filled (every unit must be
+    /// there; nothing is trained or rerun). Takes the same options as the bench, minus --shard.
+    #[command(subcommand)]
+    Merge(BenchCommand),
     /// Collect the self-supervised datasets D (for f) and E (for g) of a scene (cached).
     Collect {
         /// Scene name: a reaching object (see `c2f list`).
@@ -129,9 +133,14 @@ pub enum BenchCommand {
 /// Options shared by the learning commands.
 #[derive(Debug, clap::Args)]
 pub struct LearnArgs {
-    /// Seed of trajectories, bottlenecks, initialisation and dropout.
+    /// Seed of trajectories, bottlenecks, test poses, initialisation and dropout (with --seeds:
+    /// of the bottlenecks and test poses only).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Training seeds: a count N (seeds S … S+N−1 for --seed S) or a list (0,3,7); each seed
+    /// collects its own datasets and trains its own networks (default: just --seed).
+    #[arg(long, value_name = "N|LIST")]
+    pub seeds: Option<String>,
     /// Trajectories per dataset (overrides collect.trajectories_d and _e).
     #[arg(long)]
     pub trajectories: Option<usize>,
@@ -157,7 +166,15 @@ impl LearnArgs {
             cfg.collect.trajectories_d = n;
             cfg.collect.trajectories_e = n;
         }
-        Ok(self.cache.clone().unwrap_or_else(crate::learn::dataset::default_cache_dir))
+        Ok(self.cache.clone().unwrap_or_else(crate::cache::default_dir))
+    }
+
+    /// The training seeds (`--seeds`, else just `--seed`).
+    pub fn seeds(&self) -> crate::Result<crate::bench::plan::Seeds> {
+        match &self.seeds {
+            Some(s) => crate::bench::plan::Seeds::parse(s, self.seed),
+            None => Ok(crate::bench::plan::Seeds::one(self.seed)),
+        }
     }
 }
 
@@ -197,16 +214,18 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             tasks::oracle(&cfg, &tasks::OracleArgs { tasks, poses, seed, demos, verbose, min_success: None })
         }
         Command::TasksReport { out, poses, seed } => tasks::report(&cfg, &out, poses, seed),
-        Command::Bench(BenchCommand::Reaching(args)) => bench::reaching(cfg, &args),
-        Command::Bench(BenchCommand::Imitation(args)) => bench::imitation(cfg, &args),
+        Command::Bench(BenchCommand::Reaching(args)) => bench::reaching(cfg, &args, false),
+        Command::Bench(BenchCommand::Imitation(args)) => bench::imitation(cfg, &args, false),
+        Command::Merge(BenchCommand::Reaching(args)) => bench::reaching(cfg, &args, true),
+        Command::Merge(BenchCommand::Imitation(args)) => bench::imitation(cfg, &args, true),
         Command::Collect { scene, kind, common } => {
             let mut cfg = cfg;
-            let cache = common.apply(&mut cfg)?;
+            let cache = crate::cache::Cache::new(common.apply(&mut cfg)?).with_notify(Box::new(|m| eprintln!("{m}")));
             learn::collect(&cfg, &scene, &kinds(&kind, "d", "e")?, common.seed, &cache)
         }
         Command::Train { scene, net, common } => {
             let mut cfg = cfg;
-            let cache = common.apply(&mut cfg)?;
+            let cache = crate::cache::Cache::new(common.apply(&mut cfg)?).with_notify(Box::new(|m| eprintln!("{m}")));
             learn::train(&cfg, &scene, &kinds(&net, "f", "g")?, common.seed, &cache)
         }
         Command::Config => {

@@ -26,7 +26,8 @@ use crate::error::{Error, Result};
 use crate::learn::dataset::{Dataset, Kind, Sample};
 use crate::sim::motion::LineMove;
 use crate::sim::pose::{planar_in, vertical, vertical_part, xyz_yaw, yaw_of, Pose};
-use crate::sim::{Camera, World};
+use crate::sim::Camera;
+use crate::tasks::setup::{Scene, Setup};
 
 /// Data-collection settings (the paper's values by default; half-widths of uniform ranges).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -92,42 +93,6 @@ impl CollectConfig {
         }
         Ok(())
     }
-}
-
-/// A live scene: a world plus whatever the scene must do on a reset (place the object, put a
-/// held tool in the hand).
-pub trait Scene: Send {
-    /// The world.
-    fn world(&mut self) -> &mut World;
-    /// Resets to the training state (object at its training pose) with the tcp teleported to
-    /// `tcp` (and any held tool in the hand).
-    fn reset_at(&mut self, tcp: &Pose) -> Result<()>;
-}
-
-/// A plain world (a reaching object): reset, then teleport.
-impl Scene for World {
-    fn world(&mut self) -> &mut World {
-        self
-    }
-    fn reset_at(&mut self, tcp: &Pose) -> Result<()> {
-        self.reset();
-        self.teleport(tcp)?;
-        Ok(())
-    }
-}
-
-/// What data collection needs to know about a scene: how to build it with the object at its
-/// training pose, and where the bottleneck is.
-pub trait Setup: Sync {
-    /// Name used for cache directories and messages.
-    fn name(&self) -> String;
-    /// A fresh scene with the object at its training pose.
-    fn new_scene(&self, cfg: &Config) -> Result<Box<dyn Scene>>;
-    /// The bottleneck T_RB at the training pose (vertical).
-    fn bottleneck(&self) -> Pose;
-    /// A fingerprint of everything about the scene that changes its images (file contents,
-    /// object pose, bottleneck), for cache keys.
-    fn fingerprint(&self) -> String;
 }
 
 /// One trajectory's samples and images.
@@ -251,14 +216,14 @@ fn run_trajectory(
 /// Progress callback: called with the number of finished trajectories.
 pub type Progress<'a> = &'a (dyn Fn(usize) + Sync);
 
-/// Collects dataset `kind` for `setup` with `trajectories` trajectories, in parallel.
+/// Collects dataset `kind` for `setup` with `trajectories` trajectories, in parallel (the
+/// dataset's `meta.key` and `meta.inputs` are left for the cache unit that stores it to fill).
 pub fn collect(
     setup: &dyn Setup,
     cfg: &Config,
     kind: Kind,
     trajectories: usize,
     seed: u64,
-    inputs: serde_json::Value,
     progress: Progress,
 ) -> Result<Dataset> {
     if trajectories == 0 {
@@ -294,81 +259,5 @@ pub fn collect(
     if samples.is_empty() {
         return Err(Error::Invalid(format!("collection for {} produced no samples", setup.name())));
     }
-    Ok(Dataset::from_parts(kind, size, trajectories, inputs, images, samples, t0.elapsed().as_secs_f64()))
-}
-
-/// The inputs that determine dataset `kind` of `setup` (its cache key is their hash).
-pub fn dataset_inputs(setup: &dyn Setup, cfg: &Config, kind: Kind, seed: u64) -> serde_json::Value {
-    let b = setup.bottleneck();
-    let t = b.translation.vector;
-    // The other dataset's trajectory count does not change this one.
-    let mut collect = serde_json::to_value(&cfg.collect).unwrap_or(serde_json::Value::Null);
-    if let Some(c) = collect.as_object_mut() {
-        c.remove(match kind {
-            Kind::D => "trajectories_e",
-            Kind::E => "trajectories_d",
-        });
-    }
-    serde_json::json!({
-        "kind": kind.name(),
-        "scene": setup.name(),
-        "fingerprint": setup.fingerprint(),
-        "bottleneck": [t.x, t.y, t.z, yaw_of(&b.rotation)],
-        "seed": seed,
-        "trajectories": match kind { Kind::D => cfg.collect.trajectories_d, Kind::E => cfg.collect.trajectories_e },
-        "collect": collect,
-        "sim": cfg.sim,
-        "motion": cfg.motion,
-        "ik": cfg.ik,
-        "wrist_size": cfg.camera.wrist_size,
-        "task_space": cfg.task_space,
-        "format": crate::learn::dataset::FORMAT,
-    })
-}
-
-/// What [`load_or_collect`] did.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum CacheOutcome {
-    /// An intact dataset with the same key was reused.
-    Reused,
-    /// None existed; collected.
-    Collected,
-    /// One existed but was stale or damaged (the reason); collected anew.
-    Rebuilt(String),
-}
-
-/// The dataset directory for `setup`/`kind` under `cache`.
-pub fn dataset_dir(cache: &std::path::Path, setup: &dyn Setup, kind: Kind, key: &str) -> std::path::PathBuf {
-    cache.join("datasets").join(setup.name()).join(format!("{}-{key}", kind.name()))
-}
-
-/// Returns the cached dataset when it is intact and made by the same inputs; otherwise collects
-/// it and writes it atomically.
-pub fn load_or_collect(
-    setup: &dyn Setup,
-    cfg: &Config,
-    kind: Kind,
-    seed: u64,
-    cache: &std::path::Path,
-    progress: Progress,
-) -> Result<(Dataset, CacheOutcome)> {
-    let inputs = dataset_inputs(setup, cfg, kind, seed);
-    let key = crate::learn::dataset::key_of(&inputs);
-    let dir = dataset_dir(cache, setup, kind, &key);
-    let outcome = if dir.exists() {
-        match Dataset::load_verified(&dir, &key) {
-            Ok(d) => return Ok((d, CacheOutcome::Reused)),
-            Err(why) => CacheOutcome::Rebuilt(why),
-        }
-    } else {
-        CacheOutcome::Collected
-    };
-    crate::learn::dataset::ensure_writable(cache)?;
-    let n = match kind {
-        Kind::D => cfg.collect.trajectories_d,
-        Kind::E => cfg.collect.trajectories_e,
-    };
-    let ds = collect(setup, cfg, kind, n, seed, inputs, progress)?;
-    ds.save(&dir)?;
-    Ok((ds, outcome))
+    Ok(Dataset::from_parts(kind, size, trajectories, images, samples, t0.elapsed().as_secs_f64()))
 }

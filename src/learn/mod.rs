@@ -5,7 +5,5 @@ pub mod collect;
 pub mod conv;
 pub mod dataset;
 pub mod net;
-pub mod setups;
-pub mod task_setup;
 pub mod train;
 pub mod uncertainty;

@@ -1,13 +1,13 @@
 //! Training f (on D) and g (on E): minibatch Adam with colour-jitter augmentation, a 20 %
 //! validation split by trajectory (neighbouring frames of one trajectory never straddle the
 //! split), early stopping on the validation loss, and the validation errors per dimension that
-//! become the *Prior* uncertainty. Trained networks are cached next to the config that made
-//! them and reused when it is unchanged.
+//! become the *Prior* uncertainty. A trained network is a cache unit ([`crate::cache`]).
 //!
-//! Cache layout (`<cache>/nets/<scene>/<f|g>-<key>/`): `weights.safetensors` (the CNN),
-//! `predicted.safetensors` (the *Predicted* uncertainty network), `model.json` ([`ModelInfo`]).
+//! Files of one network unit (`<cache>/nets/<scene>/<f|g>-s<seed>-<key>/`): `weights.safetensors`
+//! (the CNN), `predicted.safetensors` (the *Predicted* uncertainty network), `model.json`
+//! ([`ModelInfo`]); the cache checksums all three.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
 use candle_core::Tensor;
@@ -16,8 +16,9 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::cache::Artefact;
 use crate::error::{Error, Result};
-use crate::learn::dataset::{sha256_hex, Dataset};
+use crate::learn::dataset::Dataset;
 use crate::learn::net::{
     heights_to_tensor, images_to_tensor, targets_to_tensor, AdamConfig, ConvImpl, Net, NetConfig, Trainer,
 };
@@ -113,7 +114,7 @@ pub struct ValErrors {
 /// What `model.json` holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModelInfo {
-    /// Cache key (hash of the inputs).
+    /// Key of the cache unit that holds it (empty until stored).
     pub key: String,
     /// The scene and network ("f" or "g").
     pub scene: String,
@@ -372,78 +373,19 @@ fn restore(net: &Net, saved: &[Tensor]) -> Result<()> {
     Ok(())
 }
 
-/// The cache key of a network: its dataset, training configuration, role and seed.
-pub fn model_key(dataset_key: &str, cfg: &TrainConfig, role: &str, seed: u64) -> String {
-    let v = serde_json::json!({ "dataset": dataset_key, "train": cfg, "role": role, "seed": seed, "version": 1 });
-    sha256_hex(v.to_string().as_bytes())[..16].to_string()
-}
-
-/// The directory of a cached network.
-pub fn model_dir(cache: &Path, scene: &str, role: &str, key: &str) -> PathBuf {
-    cache.join("nets").join(scene).join(format!("{role}-{key}"))
-}
-
-impl Trained {
-    /// Writes the network atomically into `dir`.
-    pub fn save(&self, dir: &Path) -> Result<()> {
-        crate::files::write_dir_atomic(dir, |tmp| {
-            self.net.save(tmp.join("weights.safetensors"))?;
-            self.predicted.save(&tmp.join("predicted.safetensors"))?;
-            let meta = serde_json::to_vec_pretty(&self.info).map_err(|e| Error::Invalid(e.to_string()))?;
-            std::fs::write(tmp.join("model.json"), meta).map_err(Error::io("writing", tmp.join("model.json")))
-        })
+impl Artefact for Trained {
+    fn write_files(&self, dir: &Path) -> Result<()> {
+        self.net.save(dir.join("weights.safetensors"))?;
+        self.predicted.save(&dir.join("predicted.safetensors"))?;
+        crate::cache::write_json(dir, "model.json", &self.info)
     }
 
-    /// Loads a network saved by [`Trained::save`]; errors (for a rebuild) if anything is missing,
-    /// unreadable or made by another key.
-    pub fn load(dir: &Path, key: &str) -> std::result::Result<Trained, String> {
-        let text = std::fs::read(dir.join("model.json")).map_err(|e| format!("model.json: {e}"))?;
-        let info: ModelInfo = serde_json::from_slice(&text).map_err(|e| format!("model.json: {e}"))?;
-        if info.key != key {
-            return Err(format!("made by another configuration (key {} ≠ {key})", info.key));
-        }
+    fn read_files(dir: &Path) -> std::result::Result<Trained, String> {
+        let info: ModelInfo = crate::cache::read_json(dir, "model.json")?;
         let mut net = Net::new(info.train.net.clone(), ConvImpl::Fast, 0).map_err(|e| e.to_string())?;
         net.load(dir.join("weights.safetensors")).map_err(|e| format!("weights.safetensors: {e}"))?;
         let predicted = PredictedNet::load(&dir.join("predicted.safetensors"), &info.train.predicted)
             .map_err(|e| format!("predicted.safetensors: {e}"))?;
         Ok(Trained { net, predicted, info })
     }
-}
-
-/// What [`load_or_train`] did.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub enum TrainOutcome {
-    /// Reused from the cache.
-    Reused,
-    /// Trained (none cached).
-    Trained,
-    /// A cached copy was stale or damaged (the reason); trained anew.
-    Retrained(String),
-}
-
-/// Returns the cached network for this dataset and configuration, or trains and caches it.
-pub fn load_or_train(
-    ds: &Dataset,
-    cfg: &TrainConfig,
-    seed: u64,
-    scene: &str,
-    role: &str,
-    cache: &Path,
-    progress: EpochProgress,
-) -> Result<(Trained, TrainOutcome)> {
-    let key = model_key(&ds.meta.key, cfg, role, seed);
-    let dir = model_dir(cache, scene, role, &key);
-    let outcome = if dir.exists() {
-        match Trained::load(&dir, &key) {
-            Ok(t) => return Ok((t, TrainOutcome::Reused)),
-            Err(why) => TrainOutcome::Retrained(why),
-        }
-    } else {
-        TrainOutcome::Trained
-    };
-    crate::learn::dataset::ensure_writable(cache)?;
-    let mut t = train(ds, cfg, seed, scene, role, progress)?;
-    t.info.key = key;
-    t.save(&dir)?;
-    Ok((t, outcome))
 }

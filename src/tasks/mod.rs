@@ -18,6 +18,7 @@ pub mod demo;
 pub mod env;
 pub mod episode;
 pub mod script;
+pub mod setup;
 
 pub mod reach;
 

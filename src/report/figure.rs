@@ -6,7 +6,8 @@ use std::sync::Once;
 
 use plotters::prelude::*;
 
-use crate::bench::imitation::ImitationReport;
+use std::collections::BTreeMap;
+
 use crate::error::{Error, Result};
 
 static FONT: Once = Once::new();
@@ -30,8 +31,12 @@ fn err<E: std::fmt::Display>(e: E) -> Error {
     Error::Invalid(format!("drawing the figure: {e}"))
 }
 
-/// Draws the grouped bar chart to `path` (PNG, written atomically).
-pub fn success_bars(r: &ImitationReport, path: &Path) -> Result<()> {
+/// One bar group's data: method name, % success per task, average.
+pub type Bars = (String, BTreeMap<String, f64>, f64);
+
+/// Draws the grouped bar chart of `sim` above `paper` over `tasks` to `path` (PNG, written
+/// atomically).
+pub fn success_bars(tasks: &[String], sim: &[Bars], paper: &[Bars], path: &Path) -> Result<()> {
     register_font();
     // The bitmap backend picks the format from the extension; the temporary file keeps ".png".
     let tmp = crate::files::temp_sibling(path);
@@ -39,11 +44,8 @@ pub fn success_bars(r: &ImitationReport, path: &Path) -> Result<()> {
         let root = BitMapBackend::new(&tmp, (1200, 800)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         let (top, bottom) = root.split_vertically(400);
-        let panels: [(&str, &Vec<crate::bench::imitation::MethodRow>, _); 2] = [
-            ("Simulation (this harness)", &r.methods, top),
-            ("Paper (Johns, ICRA 2021, real robot)", &r.paper, bottom),
-        ];
-        let tasks = &r.tasks;
+        let panels: [(&str, &[Bars], _); 2] =
+            [("Simulation (this harness)", sim, top), ("Paper (Johns, ICRA 2021, real robot)", paper, bottom)];
         for (title, rows, area) in panels {
             let nt = tasks.len() as f64;
             let mut chart = ChartBuilder::on(&area)
@@ -72,10 +74,10 @@ pub fn success_bars(r: &ImitationReport, path: &Path) -> Result<()> {
             }
             let nm = rows.len().max(1) as f64;
             let w = 0.8 / nm;
-            for (k, row) in rows.iter().enumerate() {
+            for (k, (name, success, average)) in rows.iter().enumerate() {
                 let color = COLORS[k % COLORS.len()];
                 let bars = tasks.iter().enumerate().filter_map(|(i, t)| {
-                    let v = *row.success_pct.get(t)?;
+                    let v = *success.get(t)?;
                     if v.is_nan() {
                         return None;
                     }
@@ -85,7 +87,7 @@ pub fn success_bars(r: &ImitationReport, path: &Path) -> Result<()> {
                 chart
                     .draw_series(bars)
                     .map_err(err)?
-                    .label(format!("{} (avg {:.1} %)", row.name, row.average))
+                    .label(format!("{name} (avg {average:.1} %)"))
                     .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 12, y + 5)], color.filled()));
             }
             chart

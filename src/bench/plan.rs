@@ -1,0 +1,136 @@
+//! How a benchmark run is split: the training seeds it repeats its learning over, and the shard
+//! of its units one process runs (`--shard i/n`, e.g. one Slurm array task), balanced by cost.
+
+use std::str::FromStr;
+
+use crate::error::{Error, Result};
+
+/// The training seeds of a run: each seed collects its own D and E and trains its own f and g.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Seeds(pub Vec<u64>);
+
+impl Seeds {
+    /// Parses `--seeds`: a count `N` (seeds `base`, `base+1`, …, `base+N−1`) or a list `0,3,7`.
+    /// Duplicates and an empty list are errors.
+    pub fn parse(text: &str, base: u64) -> Result<Seeds> {
+        let text = text.trim();
+        let bad = |why: String| {
+            Error::Invalid(format!("--seeds {text:?}: {why}; pass a count (--seeds 5) or a list (--seeds 0,3,7)"))
+        };
+        let seeds: Vec<u64> = if text.contains(',') {
+            text.split(',')
+                .map(|s| s.trim().parse::<u64>().map_err(|e| bad(format!("'{s}' is not a seed ({e})"))))
+                .collect::<Result<_>>()?
+        } else {
+            let n: u64 = text.parse().map_err(|e| bad(format!("not a count ({e})")))?;
+            if n == 0 {
+                return Err(bad("at least one seed is needed".into()));
+            }
+            (0..n).map(|i| base.wrapping_add(i)).collect()
+        };
+        let mut sorted = seeds.clone();
+        sorted.sort_unstable();
+        if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
+            return Err(bad(format!("seed {} is listed twice", w[0])));
+        }
+        Ok(Seeds(seeds))
+    }
+
+    /// Just `seed` (the default: one training run).
+    pub fn one(seed: u64) -> Seeds {
+        Seeds(vec![seed])
+    }
+}
+
+/// One share of a run's units: `index` of `count`, 1-based as written (`--shard 2/3`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// 1 ..= count.
+    pub index: usize,
+    /// Number of shards.
+    pub count: usize,
+}
+
+impl FromStr for Shard {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Shard> {
+        let bad = || {
+            Error::Invalid(format!(
+                "--shard {s:?}: expected i/n with 1 ≤ i ≤ n, e.g. --shard 2/3 (in Slurm: --shard $SLURM_ARRAY_TASK_ID/$SLURM_ARRAY_TASK_COUNT with --array=1-n)"
+            ))
+        };
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let (index, count): (usize, usize) =
+            (i.trim().parse().map_err(|_| bad())?, n.trim().parse().map_err(|_| bad())?);
+        if count == 0 || index == 0 || index > count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl std::fmt::Display for Shard {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+/// Deals `costs` out to `n` shards, most expensive first, each to the least loaded shard so far
+/// (ties to the lowest index): a deterministic longest-processing-time schedule. Returns the
+/// 0-based shard of each item.
+pub fn balance(costs: &[f64], n: usize) -> Vec<usize> {
+    let n = n.max(1);
+    let mut order: Vec<usize> = (0..costs.len()).collect();
+    order.sort_by(|&a, &b| costs[b].total_cmp(&costs[a]).then(a.cmp(&b)));
+    let mut load = vec![0.0f64; n];
+    let mut out = vec![0; costs.len()];
+    for i in order {
+        let s = (0..n).min_by(|&a, &b| load[a].total_cmp(&load[b]).then(a.cmp(&b))).unwrap_or(0);
+        load[s] += costs[i];
+        out[i] = s;
+    }
+    out
+}
+
+/// Whether item `i` of a list belongs to `shard` (`None`: every item does), given the item's
+/// 0-based shard from [`balance`] or a round-robin deal.
+pub fn mine(shard: Option<Shard>, assigned: usize) -> bool {
+    shard.is_none_or(|s| s.index - 1 == assigned)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeds_parse_counts_and_lists() {
+        assert_eq!(Seeds::parse("3", 5).unwrap(), Seeds(vec![5, 6, 7]));
+        assert_eq!(Seeds::parse("0,3,7", 5).unwrap(), Seeds(vec![0, 3, 7]));
+        for bad in ["0", "", "a", "1,1", "1,,2"] {
+            let e = Seeds::parse(bad, 0).unwrap_err().to_string();
+            assert!(e.contains("--seeds"), "{bad}: {e}");
+        }
+    }
+
+    #[test]
+    fn shard_parses_one_based() {
+        assert_eq!("2/3".parse::<Shard>().unwrap(), Shard { index: 2, count: 3 });
+        for bad in ["0/3", "4/3", "1/0", "x", "1-3"] {
+            assert!(bad.parse::<Shard>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn balance_is_longest_processing_time_first() {
+        // 8 | 5 + 2 + 2 | 4 + 3 + 1: loads 8, 9, 8.
+        let costs = [1.0, 8.0, 5.0, 4.0, 3.0, 2.0, 2.0];
+        let a = balance(&costs, 3);
+        let mut load = [0.0; 3];
+        for (i, &s) in a.iter().enumerate() {
+            load[s] += costs[i];
+        }
+        assert_eq!(load, [8.0, 9.0, 8.0]);
+        assert_eq!(balance(&costs, 3), a, "deterministic");
+        assert!(balance(&costs, 1).iter().all(|&s| s == 0));
+    }
+}

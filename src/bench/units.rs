@@ -1,0 +1,290 @@
+//! The work units of a benchmark run and their keys: a dataset (scene, kind, seed), a network
+//! (scene, role, seed, dataset) and an episode (scene, seed, pose, method), each stored in the
+//! one [`Cache`].
+//!
+//! A unit's key hashes its configuration section, the keys of the units it is built from, the
+//! fingerprint of the scene's files ([`Setup::fingerprint`]: scene XML, shared scene parts,
+//! textures, meshes, the demo or the user's object file) and the sha256 of the source files
+//! whose code shapes it ([`Code`], from `build.rs`):
+//! - every unit: the simulation and task machinery ([`SIM_CODE`]) and the scene's own file
+//!   (`src/tasks/plug.rs` for plug; `src/tasks/reach.rs` for the reaching objects);
+//! - datasets also [`COLLECT_CODE`]; networks [`LEARN_CODE`] (and their dataset's key);
+//! - episodes [`LEARN_CODE`], [`EVAL_CODE`] and their bench's runner (`src/bench/imitation.rs` or
+//!   `src/bench/reaching.rs`), plus the keys of the networks they use.
+//!
+//! So editing plug's scene, demo or task file rebuilds plug's units and no other task's, and the
+//! report writers (`src/report/`), the command line and the configuration code invalidate none.
+
+use crate::bench::Hooks;
+use crate::cache::{Artefact, Cache, Unit};
+use crate::config::Config;
+use crate::error::{Error, Result};
+use crate::hash::sha256_hex;
+use crate::learn::dataset::{Dataset, Kind};
+use crate::learn::train::{train, Trained};
+use crate::sim::pose::yaw_of;
+use crate::tasks::setup::Setup;
+
+mod generated {
+    include!(concat!(env!("OUT_DIR"), "/code_fingerprints.rs"));
+}
+
+/// Code that shapes every unit: the simulation, the shared task machinery, the sub-seeds.
+pub const SIM_CODE: &[&str] = &[
+    "src/sim/",
+    "src/hash.rs",
+    "src/tasks/conditions.rs",
+    "src/tasks/demo.rs",
+    "src/tasks/env.rs",
+    "src/tasks/episode.rs",
+    "src/tasks/script.rs",
+    "src/tasks/setup.rs",
+];
+/// Code that shapes datasets: self-supervised collection and the dataset format.
+pub const COLLECT_CODE: &[&str] = &["src/learn/collect.rs", "src/learn/dataset.rs"];
+/// Code that shapes networks (training) and what they predict (inference).
+pub const LEARN_CODE: &[&str] =
+    &["src/learn/net.rs", "src/learn/conv.rs", "src/learn/train.rs", "src/learn/uncertainty.rs"];
+/// Code that shapes episodes: the estimators, the approach, and the keys themselves.
+pub const EVAL_CODE: &[&str] = &["src/estimate/", "src/bench/approach.rs", "src/bench/units.rs"];
+
+/// The sha256 of source files, by path relative to the crate root.
+#[derive(Debug, Clone, Copy)]
+pub struct Code<'a> {
+    files: &'a [(&'a str, &'a str)],
+}
+
+impl Code<'static> {
+    /// The source this binary was built from.
+    pub fn built() -> Code<'static> {
+        Code { files: generated::FILES }
+    }
+}
+
+impl<'a> Code<'a> {
+    /// A table of (path, sha256), e.g. a modified copy of [`Code::built`]'s in a test.
+    pub fn from_table(files: &'a [(&'a str, &'a str)]) -> Code<'a> {
+        Code { files }
+    }
+
+    /// Every (path, sha256) of the table.
+    pub fn files(&self) -> &'a [(&'a str, &'a str)] {
+        self.files
+    }
+
+    /// The fingerprint of the files matching any of `patterns` (a path ending in `/` matches
+    /// everything below it; otherwise the path itself). A pattern that matches nothing is an
+    /// error in the harness, caught by the unit tests.
+    pub fn fingerprint<S: AsRef<str>>(&self, patterns: &[S]) -> String {
+        let mut text = String::new();
+        for (path, sum) in self.files {
+            if patterns.iter().any(|p| {
+                let p = p.as_ref();
+                if p.ends_with('/') {
+                    path.starts_with(p)
+                } else {
+                    *path == p
+                }
+            }) {
+                text.push_str(path);
+                text.push(' ');
+                text.push_str(sum);
+                text.push('\n');
+            }
+        }
+        sha256_hex(text.as_bytes())[..16].to_string()
+    }
+}
+
+fn patterns(groups: &[&[&str]], extra: Vec<String>) -> Vec<String> {
+    groups.iter().flat_map(|g| g.iter().map(|s| s.to_string())).chain(extra).collect()
+}
+
+/// The dataset unit `kind` of `setup` for training seed `seed`.
+pub fn dataset_unit(code: Code, setup: &dyn Setup, cfg: &Config, kind: Kind, seed: u64) -> Unit {
+    let b = setup.bottleneck();
+    let t = b.translation.vector;
+    // The other dataset's trajectory count does not change this one.
+    let mut collect = serde_json::to_value(&cfg.collect).unwrap_or(serde_json::Value::Null);
+    if let Some(c) = collect.as_object_mut() {
+        c.remove(match kind {
+            Kind::D => "trajectories_e",
+            Kind::E => "trajectories_d",
+        });
+    }
+    let inputs = serde_json::json!({
+        "scene": setup.name(),
+        "fingerprint": setup.fingerprint(),
+        "bottleneck": [t.x, t.y, t.z, yaw_of(&b.rotation)],
+        "seed": seed,
+        "collect": collect,
+        "sim": cfg.sim,
+        "motion": cfg.motion,
+        "ik": cfg.ik,
+        "wrist_size": cfg.camera.wrist_size,
+        "task_space": cfg.task_space,
+        "code": code.fingerprint(&patterns(&[SIM_CODE, COLLECT_CODE], setup.code())),
+    });
+    Unit::new("datasets", &setup.name(), &format!("{}-s{seed}", kind.name()), inputs)
+}
+
+/// The network unit `role` ("f" on D, "g" on E) trained on `dataset` with seed `seed`.
+pub fn network_unit(code: Code, scene: &str, role: &str, dataset: &Unit, cfg: &Config, seed: u64) -> Unit {
+    let inputs = serde_json::json!({
+        "dataset": dataset.key,
+        "train": cfg.train,
+        "role": role,
+        "seed": seed,
+        "code": code.fingerprint(LEARN_CODE),
+    });
+    Unit::new("nets", scene, &format!("{role}-s{seed}"), inputs)
+}
+
+/// An episode unit of `bench` ("imitation" or "reaching"): `method` on test pose `pose` with the
+/// networks of training seed `seed`; `what` holds whatever else determines it (the object pose,
+/// the method's settings).
+#[allow(clippy::too_many_arguments)]
+pub fn episode_unit(
+    code: Code,
+    bench: &str,
+    setup: &dyn Setup,
+    cfg: &Config,
+    method: &str,
+    seed: u64,
+    pose: usize,
+    nets: &[&Unit],
+    what: serde_json::Value,
+) -> Unit {
+    let runner = format!("src/bench/{bench}.rs");
+    let inputs = serde_json::json!({
+        "bench": bench,
+        "scene": setup.name(),
+        "fingerprint": setup.fingerprint(),
+        "method": method,
+        "seed": seed,
+        "pose": pose,
+        "nets": nets.iter().map(|u| u.key.clone()).collect::<Vec<_>>(),
+        "sim": cfg.sim,
+        "motion": cfg.motion,
+        "ik": cfg.ik,
+        "camera": cfg.camera,
+        "task_space": cfg.task_space,
+        "what": what,
+        "code": code.fingerprint(&patterns(&[SIM_CODE, LEARN_CODE, EVAL_CODE], [setup.code(), vec![runner]].concat())),
+    });
+    Unit::new("episodes", &setup.name(), &format!("{method}-s{seed}-p{pose:03}"), inputs)
+}
+
+/// Which dataset a network role trains on.
+pub fn kind_of(role: &str) -> Result<Kind> {
+    match role {
+        "f" => Ok(Kind::D),
+        "g" => Ok(Kind::E),
+        other => Err(Error::Invalid(format!("unknown network '{other}'; use f (trained on D) or g (on E)"))),
+    }
+}
+
+/// The dataset `kind` of `setup` for seed `seed`, from the cache or collected.
+pub fn dataset(
+    cache: &Cache,
+    code: Code,
+    setup: &dyn Setup,
+    cfg: &Config,
+    kind: Kind,
+    seed: u64,
+    progress: crate::learn::collect::Progress,
+) -> Result<Dataset> {
+    let unit = dataset_unit(code, setup, cfg, kind, seed);
+    let trajectories = match kind {
+        Kind::D => cfg.collect.trajectories_d,
+        Kind::E => cfg.collect.trajectories_e,
+    };
+    cache.get_or_build(&unit, || {
+        let mut ds = crate::learn::collect::collect(setup, cfg, kind, trajectories, seed, progress)?;
+        ds.meta.key = unit.key.clone();
+        ds.meta.inputs = unit.inputs.clone();
+        Ok(ds)
+    })
+}
+
+/// Timings of one [`network`] call, s: (collecting or reading its dataset, training or reading
+/// the network).
+pub type NetTimes = (f64, f64);
+
+/// The network `role` of `setup` for training seed `seed` with its unit; its dataset is read or
+/// collected only when the network itself must be trained.
+pub fn network(
+    cache: &Cache,
+    code: Code,
+    setup: &dyn Setup,
+    cfg: &Config,
+    role: &str,
+    seed: u64,
+    hooks: &Hooks,
+) -> Result<(Trained, Unit, NetTimes)> {
+    let kind = kind_of(role)?;
+    let name = setup.name();
+    let du = dataset_unit(code, setup, cfg, kind, seed);
+    let nu = network_unit(code, &name, role, &du, cfg, seed);
+    let t0 = std::time::Instant::now();
+    let mut t_data = 0.0;
+    let trained = cache.get_or_build(&nu, || {
+        (hooks.stage)(&format!("{name}: dataset {} (seed {seed})", kind.name()));
+        let ds = dataset(cache, code, setup, cfg, kind, seed, hooks.collect)?;
+        t_data = t0.elapsed().as_secs_f64();
+        (hooks.stage)(&format!("{name}: training {role} (seed {seed})"));
+        let mut t = train(&ds, &cfg.train, seed, &name, role, hooks.epoch)?;
+        t.info.key = nu.key.clone();
+        Ok(t)
+    })?;
+    let total = t0.elapsed().as_secs_f64();
+    Ok((trained, nu, (t_data, total - t_data)))
+}
+
+/// An episode record in the cache: one `episode.json`, floats round-tripped exactly.
+#[derive(Debug, Clone)]
+pub struct Stored<T>(pub T);
+
+impl<T: serde::Serialize + serde::de::DeserializeOwned> Artefact for Stored<T> {
+    fn write_files(&self, dir: &std::path::Path) -> Result<()> {
+        crate::cache::write_json(dir, "episode.json", &self.0)
+    }
+    fn read_files(dir: &std::path::Path) -> std::result::Result<Self, String> {
+        crate::cache::read_json(dir, "episode.json").map(Stored)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_code_pattern_names_existing_files() {
+        let code = Code::built();
+        for p in SIM_CODE.iter().chain(COLLECT_CODE).chain(LEARN_CODE).chain(EVAL_CODE) {
+            assert!(
+                code.files().iter().any(|(f, _)| if p.ends_with('/') { f.starts_with(p) } else { f == p }),
+                "pattern {p} matches no source file"
+            );
+        }
+        for t in crate::tasks::registry() {
+            let f = format!("src/tasks/{}.rs", t.name());
+            assert!(code.files().iter().any(|(p, _)| *p == f), "{f} is not fingerprinted");
+        }
+        for b in ["src/bench/imitation.rs", "src/bench/reaching.rs", "src/tasks/reach.rs"] {
+            assert!(code.files().iter().any(|(p, _)| *p == b), "{b} is not fingerprinted");
+        }
+    }
+
+    #[test]
+    fn fingerprint_changes_with_matching_files_only() {
+        let a = [("src/sim/world.rs", "1"), ("src/tasks/plug.rs", "2"), ("src/report/mod.rs", "3")];
+        let b = [("src/sim/world.rs", "1"), ("src/tasks/plug.rs", "2"), ("src/report/mod.rs", "X")];
+        let c = [("src/sim/world.rs", "1"), ("src/tasks/plug.rs", "X"), ("src/report/mod.rs", "3")];
+        let (a, b, c) = (Code::from_table(&a), Code::from_table(&b), Code::from_table(&c));
+        let pats = ["src/sim/", "src/tasks/plug.rs"];
+        assert_eq!(a.fingerprint(&pats), b.fingerprint(&pats));
+        assert_ne!(a.fingerprint(&pats), c.fingerprint(&pats));
+        assert_eq!(a.fingerprint(&["src/sim/"]), c.fingerprint(&["src/sim/"]));
+    }
+}

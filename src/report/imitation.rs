@@ -1,0 +1,373 @@
+//! Table II from a finished `bench imitation` run: success per task and method (per-pose Wilson
+//! intervals; with several training seeds, the mean over seeds and the between-seed spread),
+//! the paper's rows and findings, errors, failure reasons and f/g validation errors.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::bench::imitation::{Episode, ImitationRun, NetErrors};
+use crate::error::Result;
+use crate::estimate::wilson95;
+use crate::report::paper::{self, ImitationRow, Named, PaperTable};
+use crate::report::{fmt0, fmt1, Document, Finding, Provenance, Table};
+
+/// One training seed's success per task and its average.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SeedRow {
+    /// Training seed.
+    pub seed: u64,
+    /// % success per task.
+    pub success_pct: BTreeMap<String, f64>,
+    /// Mean over tasks.
+    pub average: f64,
+}
+
+/// One method's row of Table II.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct MethodRow {
+    /// Name.
+    pub name: String,
+    /// % success per task, over every seed's episodes (= the mean over seeds).
+    pub success_pct: BTreeMap<String, f64>,
+    /// 95 % Wilson interval per task, in %, over the episodes of all seeds.
+    pub wilson95_pct: BTreeMap<String, (f64, f64)>,
+    /// Standard deviation over training seeds of the per-seed % success, per task (0 with one seed).
+    pub seed_sd_pct: BTreeMap<String, f64>,
+    /// Mean over tasks (= the mean over seeds of each seed's average).
+    pub average: f64,
+    /// Standard deviation over training seeds of the per-seed average.
+    pub average_seed_sd: f64,
+    /// Each training seed's row.
+    pub per_seed: Vec<SeedRow>,
+}
+
+/// The whole result, as written to imitation.json.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ImitationReport {
+    /// Where it came from.
+    pub provenance: Provenance,
+    /// Tasks, in order.
+    pub tasks: Vec<String>,
+    /// Object poses per task.
+    pub poses_per_task: usize,
+    /// Training seeds.
+    pub seeds: Vec<u64>,
+    /// Simulated rows.
+    pub methods: Vec<MethodRow>,
+    /// The paper's rows (over the tasks run).
+    pub paper: Vec<PaperRow>,
+    /// The paper's findings, checked.
+    pub findings: Vec<Finding>,
+    /// Validation errors of f and g per task and seed.
+    pub networks: Vec<NetErrors>,
+    /// Every rollout, of every seed.
+    pub episodes: Vec<Episode>,
+}
+
+/// A paper row restricted to the tasks run.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PaperRow {
+    /// Method.
+    pub name: String,
+    /// % success per task run (tasks the paper did not run are absent).
+    pub success_pct: BTreeMap<String, f64>,
+    /// Mean over those tasks.
+    pub average: f64,
+}
+
+fn mean_sd(v: &[f64]) -> (f64, f64) {
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let m = v.iter().sum::<f64>() / v.len() as f64;
+    if v.len() < 2 {
+        return (m, 0.0);
+    }
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64;
+    (m, var.sqrt())
+}
+
+fn pct(eps: &[&Episode]) -> f64 {
+    if eps.is_empty() {
+        f64::NAN
+    } else {
+        100.0 * eps.iter().filter(|e| e.success).count() as f64 / eps.len() as f64
+    }
+}
+
+fn method_row(name: &str, episodes: &[Episode], tasks: &[String], seeds: &[u64]) -> MethodRow {
+    let of = |t: &str, s: Option<u64>| -> Vec<&Episode> {
+        episodes.iter().filter(|e| e.task == t && e.method == name && s.is_none_or(|s| e.seed == s)).collect()
+    };
+    let per_seed: Vec<SeedRow> = seeds
+        .iter()
+        .map(|&s| {
+            let success_pct: BTreeMap<String, f64> = tasks.iter().map(|t| (t.clone(), pct(&of(t, Some(s))))).collect();
+            let average = success_pct.values().sum::<f64>() / tasks.len().max(1) as f64;
+            SeedRow { seed: s, success_pct, average }
+        })
+        .collect();
+    let (mut success_pct, mut wilson95_pct, mut seed_sd_pct) = (BTreeMap::new(), BTreeMap::new(), BTreeMap::new());
+    for t in tasks {
+        let all = of(t, None);
+        let k = all.iter().filter(|e| e.success).count();
+        let (lo, hi) = wilson95(k, all.len());
+        success_pct.insert(t.clone(), pct(&all));
+        wilson95_pct.insert(t.clone(), (100.0 * lo, 100.0 * hi));
+        seed_sd_pct.insert(t.clone(), mean_sd(&per_seed.iter().map(|r| r.success_pct[t]).collect::<Vec<_>>()).1);
+    }
+    let average = success_pct.values().sum::<f64>() / tasks.len().max(1) as f64;
+    let average_seed_sd = mean_sd(&per_seed.iter().map(|r| r.average).collect::<Vec<_>>()).1;
+    MethodRow { name: name.to_string(), success_pct, wilson95_pct, seed_sd_pct, average, average_seed_sd, per_seed }
+}
+
+/// The paper's Table II findings, decided on the averages over the tasks run.
+pub fn findings(rows: &[MethodRow], paper: &[PaperRow]) -> Vec<Finding> {
+    let avg = |n: &str| rows.iter().find(|r| r.name == n).map(|r| r.average);
+    let pav = |n: &str| paper.iter().find(|r| r.name == n).map(|r| fmt1(r.average)).unwrap_or_else(|| "–".into());
+    let (pvs, pvsc, pfi, pfic) =
+        (pav("Visual Servoing"), pav("Visual Servoing + Correction"), pav("Filtering"), pav("Filtering + Correction"));
+    let mut out = Vec::new();
+    if let (Some(vs), Some(vsc), Some(fi), Some(fic)) =
+        (avg("Visual Servoing"), avg("Visual Servoing + Correction"), avg("Filtering"), avg("Filtering + Correction"))
+    {
+        out.push(Finding {
+            claim: "The last-inch correction raises success (with Visual Servoing and with Filtering)".into(),
+            holds: vsc > vs && fic > fi,
+            evidence: format!(
+                "average success: Visual Servoing {vs:.1} % → + Correction {vsc:.1} %; Filtering {fi:.1} % → + Correction {fic:.1} % (paper: {pvs} → {pvsc}; {pfi} → {pfic})"
+            ),
+        });
+        out.push(Finding {
+            claim: "Filtering beats Visual Servoing (without and with the correction)".into(),
+            holds: fi > vs && fic > vsc,
+            evidence: format!(
+                "average success: Filtering {fi:.1} % vs Visual Servoing {vs:.1} %; with correction {fic:.1} % vs {vsc:.1} % (paper: {pfi} vs {pvs}; {pfic} vs {pvsc})"
+            ),
+        });
+        out.push(Finding {
+            claim: "Filtering + Correction is the best method on average".into(),
+            holds: fic >= vs.max(vsc).max(fi),
+            evidence: format!(
+                "averages: Filtering + Correction {fic:.1} %, Visual Servoing + Correction {vsc:.1} %, Filtering {fi:.1} %, Visual Servoing {vs:.1} % (paper: {pfic}, {pvsc}, {pfi}, {pvs})"
+            ),
+        });
+    }
+    out
+}
+
+fn paper_rows(table: &PaperTable<ImitationRow>, tasks: &[String]) -> Vec<PaperRow> {
+    table
+        .rows
+        .iter()
+        .map(|r| PaperRow {
+            name: r.name().to_string(),
+            success_pct: tasks.iter().filter_map(|t| Some((t.clone(), *r.success.get(t)?))).collect(),
+            average: r.average(tasks),
+        })
+        .collect()
+}
+
+/// The report of a run.
+pub fn report(run: &ImitationRun, provenance: Provenance) -> Result<ImitationReport> {
+    let names: Vec<&str> = run.methods.iter().map(|m| m.name()).collect();
+    let rows: Vec<MethodRow> = names.iter().map(|n| method_row(n, &run.episodes, &run.tasks, &run.seeds)).collect();
+    let paper = paper_rows(&paper::table2()?, &run.tasks);
+    let findings = findings(&rows, &paper);
+    Ok(ImitationReport {
+        provenance,
+        tasks: run.tasks.clone(),
+        poses_per_task: run.poses,
+        seeds: run.seeds.clone(),
+        methods: rows,
+        paper,
+        findings,
+        networks: run.networks.clone(),
+        episodes: run.episodes.clone(),
+    })
+}
+
+fn document(r: &ImitationReport) -> Result<Document> {
+    let multi = r.seeds.len() > 1;
+    let source = paper::table2()?.source;
+    let intro = format!(
+        "% success over {} object poses per task (the same poses for every method{}); 95 % Wilson interval in \
+         brackets{}; *paper* rows: {source}. Oracle: the approach goes to the true bottleneck (the ceiling of this \
+         simulation).",
+        r.poses_per_task,
+        if multi { " and every training seed" } else { "" },
+        if multi {
+            format!(
+                " (over all {} seeds' episodes), then ± the standard deviation between the {} training seeds",
+                r.seeds.len(),
+                r.seeds.len()
+            )
+        } else {
+            String::new()
+        }
+    );
+    let mut table =
+        Table::new(std::iter::once("Method".to_string()).chain(r.tasks.iter().cloned()).chain(["Avg".into()]));
+    for m in &r.methods {
+        let mut row = vec![m.name.clone()];
+        for t in &r.tasks {
+            let (lo, hi) = m.wilson95_pct.get(t).copied().unwrap_or((f64::NAN, f64::NAN));
+            let sd = if multi { format!(" ±{}", fmt0(m.seed_sd_pct[t])) } else { String::new() };
+            row.push(format!("{} [{}–{}]{sd}", fmt0(m.success_pct[t]), fmt0(lo), fmt0(hi)));
+        }
+        row.push(if multi {
+            format!("{:.1} ±{:.1}", m.average, m.average_seed_sd)
+        } else {
+            format!("{:.1}", m.average)
+        });
+        table.push(row);
+        if let Some(p) = r.paper.iter().find(|p| p.name == m.name) {
+            let mut row = vec![format!("*{} (paper)*", m.name)];
+            row.extend(
+                r.tasks
+                    .iter()
+                    .map(|t| p.success_pct.get(t).map(|v| format!("*{}*", fmt0(*v))).unwrap_or_else(|| "–".into())),
+            );
+            row.push(format!("*{}*", fmt1(p.average)));
+            table.push(row);
+        }
+    }
+    let mut sections = Vec::new();
+    if multi {
+        let mut t = Table::new(
+            ["Method".to_string(), "seed".into()].into_iter().chain(r.tasks.iter().cloned()).chain(["Avg".into()]),
+        );
+        for m in &r.methods {
+            for s in &m.per_seed {
+                let mut row = vec![m.name.clone(), s.seed.to_string()];
+                row.extend(r.tasks.iter().map(|t| fmt0(s.success_pct[t])));
+                row.push(fmt1(s.average));
+                t.push(row);
+            }
+        }
+        sections.push(("% success per training seed".to_string(), t.markdown()));
+    }
+    let mut errors = Table::new(std::iter::once("Method".to_string()).chain(r.tasks.iter().cloned()));
+    for m in &r.methods {
+        let mut row = vec![m.name.clone()];
+        for t in &r.tasks {
+            let e: Vec<&Episode> = r.episodes.iter().filter(|e| &e.task == t && e.method == m.name).collect();
+            let n = e.len().max(1) as f64;
+            row.push(format!(
+                "{:.1} mm / {:.1}°",
+                e.iter().map(|e| e.error_mm).sum::<f64>() / n,
+                e.iter().map(|e| e.error_deg).sum::<f64>() / n
+            ));
+        }
+        errors.push(row);
+    }
+    sections.push((
+        format!(
+            "Bottleneck error at the end of the approach (mean over poses{})",
+            if multi { " and seeds" } else { "" }
+        ),
+        errors.markdown(),
+    ));
+    let mut reasons = String::new();
+    for t in &r.tasks {
+        for m in &r.methods {
+            let fails: Vec<&Episode> =
+                r.episodes.iter().filter(|e| &e.task == t && e.method == m.name && !e.success).collect();
+            if let Some(first) = fails.first() {
+                let seed = if multi { format!(" (seed {})", first.seed) } else { String::new() };
+                reasons.push_str(&format!(
+                    "- {t}, {}: {} failures; e.g. pose {}{seed}: {}\n",
+                    m.name,
+                    fails.len(),
+                    first.pose,
+                    first.reason.clone().unwrap_or_else(|| "(no reason given)".into())
+                ));
+            }
+        }
+    }
+    sections.push(("Failure reasons (most common per task and method)".into(), reasons));
+    let mut nets = Table::new(
+        if multi { vec!["task", "seed", "f", "g"] } else { vec!["task", "f", "g"] }.into_iter().map(String::from),
+    );
+    nets.numeric = vec![false; nets.header.len()];
+    for n in &r.networks {
+        let v = |a: &[f64; 3]| format!("{:.1}, {:.1}, {:.1}", a[0], a[1], a[2]);
+        let mut row = vec![n.task.clone()];
+        if multi {
+            row.push(n.seed.to_string());
+        }
+        row.extend([v(&n.f), v(&n.g)]);
+        nets.push(row);
+    }
+    sections.push(("f and g: validation RMS error (x mm, y mm, yaw °)".into(), nets.markdown()));
+    let mut episodes = Table::new([
+        "task",
+        "method",
+        "seed",
+        "pose",
+        "object_x",
+        "object_y",
+        "object_yaw_deg",
+        "bottleneck_error_mm",
+        "bottleneck_error_h_mm",
+        "bottleneck_error_deg",
+        "success",
+        "failure_reason",
+    ]);
+    for e in &r.episodes {
+        episodes.push(vec![
+            e.task.clone(),
+            e.method.clone(),
+            e.seed.to_string(),
+            e.pose.to_string(),
+            format!("{:.5}", e.object[0]),
+            format!("{:.5}", e.object[1]),
+            format!("{:.3}", e.object[2].to_degrees()),
+            format!("{:.3}", e.error_mm),
+            format!("{:.3}", e.error_h_mm),
+            format!("{:.3}", e.error_deg),
+            e.success.to_string(),
+            e.reason.clone().unwrap_or_default(),
+        ]);
+    }
+    let cap: Vec<String> = r
+        .tasks
+        .iter()
+        .map(|t| {
+            let mut c = t.chars();
+            c.next().map(|f| f.to_uppercase().collect::<String>() + c.as_str()).unwrap_or_default()
+        })
+        .collect();
+    let mut tex = Table::new(std::iter::once("Method".to_string()).chain(cap).chain(["Avg".into()]));
+    for m in &r.methods {
+        let mut row = vec![m.name.clone()];
+        row.extend(r.tasks.iter().map(|t| fmt0(m.success_pct[t])));
+        row.push(format!("{:.1}", m.average));
+        tex.push(row);
+    }
+    Ok(Document {
+        stem: "imitation".into(),
+        title: "Table II in simulation: imitation learning from a single demonstration".into(),
+        provenance: r.provenance.clone(),
+        intro,
+        table,
+        after_table: "\n![success per task and method](imitation.png)\n".into(),
+        tex: (tex, None),
+        findings: r.findings.clone(),
+        sections,
+        episodes,
+        json: serde_json::to_value(r).map_err(|e| crate::Error::Invalid(format!("encoding the report: {e}")))?,
+    })
+}
+
+/// Writes imitation.{md,csv,tex,json} and imitation.png into `out`.
+pub fn write(r: &ImitationReport, out: &Path) -> Result<()> {
+    document(r)?.write(out)?;
+    let sim: Vec<(String, BTreeMap<String, f64>, f64)> =
+        r.methods.iter().map(|m| (m.name.clone(), m.success_pct.clone(), m.average)).collect();
+    let pap: Vec<(String, BTreeMap<String, f64>, f64)> =
+        r.paper.iter().map(|m| (m.name.clone(), m.success_pct.clone(), m.average)).collect();
+    crate::report::figure::success_bars(&r.tasks, &sim, &pap, &out.join("imitation.png"))
+}

@@ -1,0 +1,329 @@
+//! The result files, one writer for both benches: a bench's findings, rows and paper numbers
+//! are described as data ([`Document`]: a main table, findings, sections, per-episode rows, the
+//! full JSON) and written as `.md`, `.csv`, `.tex` and `.json` with their provenance (command,
+//! git commit, seeds, configuration hash, wall time). The paper's tables are data files
+//! (`assets/paper/table1.yaml`, `table2.yaml`, embedded at build time).
+//!
+//! Nothing here shapes a cache unit: editing a writer rebuilds no dataset, network or episode.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{Error, Result};
+
+pub mod figure;
+pub mod imitation;
+pub mod paper;
+pub mod reaching;
+
+/// Where a result file came from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// The command line that produced it.
+    pub command: String,
+    /// `git rev-parse HEAD` of the source tree (with `-dirty` if it had uncommitted changes).
+    pub git_commit: String,
+    /// The run's seed (object poses, bottlenecks; the default training seed).
+    pub seed: u64,
+    /// The training seeds (each its own D, E, f and g).
+    pub seeds: Vec<u64>,
+    /// The effective configuration.
+    pub config: serde_json::Value,
+    /// sha256 (16 hex) of the configuration's YAML.
+    pub config_hash: String,
+    /// Wall time of the whole run, s.
+    pub wall_time_s: f64,
+    /// Wall time per stage, s.
+    pub stages: Vec<(String, f64)>,
+    /// UTC date and time of the run.
+    pub date: String,
+    /// The machine: logical CPUs.
+    pub cpus: usize,
+    /// Cache units read back by this run (not rebuilt).
+    pub units_reused: usize,
+    /// Cache units this run built.
+    pub units_built: usize,
+}
+
+/// The git commit of the source tree, `-dirty` when it has uncommitted changes.
+pub fn git_commit() -> String {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let out = std::process::Command::new("git").args(["-C", root, "rev-parse", "HEAD"]).output();
+    let Ok(out) = out else { return "unknown (git not found)".into() };
+    if !out.status.success() {
+        return "unknown (not a git checkout)".into();
+    }
+    let mut c = String::from_utf8_lossy(&out.stdout).trim().to_string();
+    let dirty = std::process::Command::new("git")
+        .args(["-C", root, "status", "--porcelain", "--untracked-files=no"])
+        .output()
+        .map(|o| !o.stdout.is_empty())
+        .unwrap_or(false);
+    if dirty {
+        c.push_str("-dirty");
+    }
+    c
+}
+
+/// The current UTC time as `YYYY-MM-DD HH:MM:SS UTC` (no timezone database needed).
+pub fn utc_now() -> String {
+    let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+    let (days, rem) = (secs / 86400, secs % 86400);
+    // Civil-from-days (Howard Hinnant's algorithm).
+    let z = days as i64 + 719468;
+    let era = z.div_euclid(146097);
+    let doe = z - era * 146097;
+    let yoe = (doe - doe / 1460 + doe / 36524 - doe / 146096) / 365;
+    let y = yoe + era * 400;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = if m <= 2 { y + 1 } else { y };
+    format!("{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02} UTC", rem / 3600, (rem % 3600) / 60, rem % 60)
+}
+
+impl Provenance {
+    /// Provenance for a run of `cfg` with pose seed `seed` and training seeds `seeds`, started by
+    /// the current process's command line.
+    pub fn new(cfg: &crate::config::Config, seed: u64, seeds: &[u64]) -> Provenance {
+        let args: Vec<String> = std::env::args().collect();
+        let command = match args.first() {
+            Some(_) => format!("c2f {}", args[1..].join(" ")),
+            None => "c2f".into(),
+        };
+        let yaml = cfg.to_yaml();
+        Provenance {
+            command,
+            git_commit: git_commit(),
+            seed,
+            seeds: seeds.to_vec(),
+            config: serde_json::to_value(cfg).unwrap_or(serde_json::Value::Null),
+            config_hash: crate::hash::sha256_hex(yaml.as_bytes())[..16].to_string(),
+            wall_time_s: 0.0,
+            stages: vec![],
+            date: utc_now(),
+            cpus: std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+            units_reused: 0,
+            units_built: 0,
+        }
+    }
+
+    /// "seed 0" for one training seed equal to the pose seed, else both.
+    pub fn seeds_text(&self) -> String {
+        if self.seeds == [self.seed] {
+            format!("seed {}", self.seed)
+        } else {
+            let s: Vec<String> = self.seeds.iter().map(|s| s.to_string()).collect();
+            format!("pose seed {}, training seeds {}", self.seed, s.join(","))
+        }
+    }
+
+    /// A Markdown header block.
+    pub fn markdown(&self) -> String {
+        let stages: Vec<String> = self.stages.iter().map(|(s, t)| format!("{s} {t:.0} s")).collect();
+        format!(
+            "<!-- Generated by `{}`; do not edit by hand. -->\n\
+             > Generated by `{}` at git commit `{}`, {}, config hash `{}` (full configuration in the .json), \
+             {} on {} CPUs; wall time {:.0} s ({}).\n",
+            self.command,
+            self.command,
+            self.git_commit,
+            self.seeds_text(),
+            self.config_hash,
+            self.date,
+            self.cpus,
+            self.wall_time_s,
+            stages.join(", ")
+        )
+    }
+
+    /// A one-line comment header for CSV / TeX (`prefix` is `#` or `%`).
+    pub fn comment(&self, prefix: &str) -> String {
+        format!(
+            "{prefix} Generated by `{}` at git commit {}, {}, config hash {}, {}, wall time {:.0} s; do not edit by hand.\n",
+            self.command,
+            self.git_commit,
+            self.seeds_text(),
+            self.config_hash,
+            self.date,
+            self.wall_time_s
+        )
+    }
+}
+
+use crate::files::write_atomic;
+
+/// Escapes a string for a CSV field.
+pub fn csv_field(s: &str) -> String {
+    if s.contains(',') || s.contains('"') || s.contains('\n') {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+/// A paper finding and whether the simulation reproduces it.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Finding {
+    /// The claim.
+    pub claim: String,
+    /// Whether it holds here.
+    pub holds: bool,
+    /// The numbers that decide it.
+    pub evidence: String,
+}
+
+/// A table as text cells: the header, which columns are numeric (right-aligned), the rows.
+#[derive(Debug, Clone, Default)]
+pub struct Table {
+    /// Column titles.
+    pub header: Vec<String>,
+    /// Right-align column `i` (numbers).
+    pub numeric: Vec<bool>,
+    /// Rows of cells, as many as the header.
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    /// A table with these column titles; every column but the first is numeric.
+    pub fn new<S: Into<String>>(header: impl IntoIterator<Item = S>) -> Table {
+        let header: Vec<String> = header.into_iter().map(Into::into).collect();
+        let numeric = (0..header.len()).map(|i| i > 0).collect();
+        Table { header, numeric, rows: Vec::new() }
+    }
+
+    /// Appends a row.
+    pub fn push(&mut self, row: Vec<String>) {
+        self.rows.push(row);
+    }
+
+    /// GitHub Markdown.
+    pub fn markdown(&self) -> String {
+        let mut s = format!("| {} |\n|", self.header.join(" | "));
+        for &n in &self.numeric {
+            s.push_str(if n { " ---: |" } else { " --- |" });
+        }
+        s.push('\n');
+        for r in &self.rows {
+            s.push_str(&format!("| {} |\n", r.join(" | ")));
+        }
+        s
+    }
+
+    /// CSV (fields quoted where needed).
+    pub fn csv(&self) -> String {
+        let line = |r: &[String]| r.iter().map(|c| csv_field(c)).collect::<Vec<_>>().join(",") + "\n";
+        let mut s = line(&self.header);
+        for r in &self.rows {
+            s.push_str(&line(r));
+        }
+        s
+    }
+
+    /// A booktabs `tabular`; `head` replaces the plain header line (multi-row headers).
+    pub fn tex(&self, head: Option<&str>) -> String {
+        let cols: String = self.numeric.iter().map(|&n| if n { 'c' } else { 'l' }).collect();
+        let mut s = format!("\\begin{{tabular}}{{{cols}}}\n\\toprule\n");
+        match head {
+            Some(h) => s.push_str(h),
+            None => s.push_str(&format!("{} \\\\\n", self.header.join(" & "))),
+        }
+        s.push_str("\\midrule\n");
+        for r in &self.rows {
+            s.push_str(&format!("{} \\\\\n", r.join(" & ")));
+        }
+        s.push_str("\\bottomrule\n\\end{tabular}\n");
+        s
+    }
+}
+
+/// One result file set: what a bench reports, as data.
+#[derive(Debug, Clone)]
+pub struct Document {
+    /// File stem (`imitation` → imitation.md, .csv, .tex, .json).
+    pub stem: String,
+    /// The Markdown title.
+    pub title: String,
+    /// Where it came from.
+    pub provenance: Provenance,
+    /// The paragraph under the header that says what the table shows.
+    pub intro: String,
+    /// The main table (Markdown).
+    pub table: Table,
+    /// Markdown placed right after the main table (a figure link).
+    pub after_table: String,
+    /// The main table for TeX (the paper's layout) and its header lines.
+    pub tex: (Table, Option<String>),
+    /// The paper's findings, checked.
+    pub findings: Vec<Finding>,
+    /// Further Markdown sections: (heading, body).
+    pub sections: Vec<(String, String)>,
+    /// One row per episode.
+    pub episodes: Table,
+    /// Everything, for the .json.
+    pub json: serde_json::Value,
+}
+
+/// A number with one decimal, or "–" for a missing (NaN) one.
+pub fn fmt1(v: f64) -> String {
+    if v.is_nan() {
+        "–".into()
+    } else {
+        format!("{v:.1}")
+    }
+}
+
+/// A number with no decimals, or "–".
+pub fn fmt0(v: f64) -> String {
+    if v.is_nan() {
+        "–".into()
+    } else {
+        format!("{v:.0}")
+    }
+}
+
+impl Document {
+    /// The Markdown file.
+    pub fn markdown(&self) -> String {
+        let mut md = format!("# {}\n\n", self.title);
+        md.push_str(&self.provenance.markdown());
+        md.push_str(&format!("\n{}\n\n", self.intro));
+        md.push_str(&self.table.markdown());
+        md.push_str(&self.after_table);
+        md.push_str("\n## The paper's findings\n\n");
+        for f in &self.findings {
+            md.push_str(&format!(
+                "- **{}** — {}: {}\n",
+                if f.holds { "holds" } else { "does not hold" },
+                f.claim,
+                f.evidence
+            ));
+        }
+        for (h, body) in &self.sections {
+            md.push_str(&format!("\n## {h}\n\n{body}"));
+        }
+        md.push_str("\n## Wall time by stage\n\n");
+        for (s, t) in &self.provenance.stages {
+            md.push_str(&format!("- {s}: {t:.0} s\n"));
+        }
+        md.push_str(&format!(
+            "- total: {:.0} s ({} cache units reused, {} built)\n",
+            self.provenance.wall_time_s, self.provenance.units_reused, self.provenance.units_built
+        ));
+        md
+    }
+
+    /// Writes `STEM.md`, `.csv`, `.tex` and `.json` into `out`, each atomically.
+    pub fn write(&self, out: &Path) -> Result<()> {
+        write_atomic(&out.join(format!("{}.md", self.stem)), self.markdown().as_bytes())?;
+        let csv = self.provenance.comment("#") + &self.episodes.csv();
+        write_atomic(&out.join(format!("{}.csv", self.stem)), csv.as_bytes())?;
+        let tex = self.provenance.comment("%") + &self.tex.0.tex(self.tex.1.as_deref());
+        write_atomic(&out.join(format!("{}.tex", self.stem)), tex.as_bytes())?;
+        let json =
+            serde_json::to_vec_pretty(&self.json).map_err(|e| Error::Invalid(format!("encoding the JSON: {e}")))?;
+        write_atomic(&out.join(format!("{}.json", self.stem)), &json)
+    }
+}

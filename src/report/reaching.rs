@@ -1,0 +1,430 @@
+//! Table I from a finished `bench reaching` run: per method the mean / min / max position and
+//! orientation error (per object over its poses, then averaged over objects, as in the paper;
+//! with several training seeds, the mean of each seed's figures and the between-seed spread),
+//! beside the paper's numbers, with its findings and f's validation errors.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::bench::reaching::{Episode, ObjectInfo, ReachingRun};
+use crate::error::Result;
+use crate::estimate::Summary;
+use crate::report::paper::{self, Named};
+use crate::report::{fmt1, Document, Finding, Provenance, Table};
+
+/// Mean / min / max.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Mmm {
+    /// Mean.
+    pub mean: f64,
+    /// Minimum.
+    pub min: f64,
+    /// Maximum.
+    pub max: f64,
+}
+
+impl Mmm {
+    const NAN: Mmm = Mmm { mean: f64::NAN, min: f64::NAN, max: f64::NAN };
+
+    fn of(s: Option<Summary>) -> Mmm {
+        s.map(|s| Mmm { mean: s.mean, min: s.min, max: s.max }).unwrap_or(Mmm::NAN)
+    }
+
+    fn mean_of(v: &[Mmm]) -> Mmm {
+        if v.is_empty() {
+            return Mmm::NAN;
+        }
+        let n = v.len() as f64;
+        Mmm {
+            mean: v.iter().map(|m| m.mean).sum::<f64>() / n,
+            min: v.iter().map(|m| m.min).sum::<f64>() / n,
+            max: v.iter().map(|m| m.max).sum::<f64>() / n,
+        }
+    }
+}
+
+/// One training seed's Table I figures for one method.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SeedRow {
+    /// Training seed.
+    pub seed: u64,
+    /// Position error, mm.
+    pub pos_mm: Mmm,
+    /// Orientation error, degrees.
+    pub ori_deg: Mmm,
+    /// Horizontal position error, mm.
+    pub hpos_mm: Mmm,
+}
+
+/// One row of Table I.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct MethodRow {
+    /// Method name.
+    pub name: String,
+    /// Position error, mm (3-D): mean over seeds of each seed's figures.
+    pub pos_mm: Mmm,
+    /// Orientation error, degrees.
+    pub ori_deg: Mmm,
+    /// Horizontal position error, mm.
+    pub hpos_mm: Mmm,
+    /// Standard deviation over training seeds of the mean position error, mm (0 with one seed).
+    pub pos_mean_seed_sd: f64,
+    /// Standard deviation over training seeds of the mean orientation error, degrees.
+    pub ori_mean_seed_sd: f64,
+    /// Each training seed's figures.
+    pub per_seed: Vec<SeedRow>,
+}
+
+/// A paper row.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct PaperRow {
+    /// Method.
+    pub name: String,
+    /// Position error, mm.
+    pub pos_mm: Mmm,
+    /// Orientation error, degrees.
+    pub ori_deg: Mmm,
+}
+
+/// The whole result, as written to reaching.json.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ReachingReport {
+    /// Where it came from.
+    pub provenance: Provenance,
+    /// Objects, in order.
+    pub objects: Vec<String>,
+    /// Test poses per object.
+    pub poses_per_object: usize,
+    /// Training seeds.
+    pub seeds: Vec<u64>,
+    /// Table I rows, simulated.
+    pub methods: Vec<MethodRow>,
+    /// Table I rows, the paper's.
+    pub paper: Vec<PaperRow>,
+    /// The paper's findings, checked.
+    pub findings: Vec<Finding>,
+    /// f's validation errors per object and seed.
+    pub object_info: Vec<ObjectInfo>,
+    /// Every approach, of every seed.
+    pub episodes: Vec<Episode>,
+}
+
+fn sd(v: &[f64]) -> f64 {
+    if v.len() < 2 {
+        return 0.0;
+    }
+    let m = v.iter().sum::<f64>() / v.len() as f64;
+    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+}
+
+/// Table I for one method over `episodes` (one seed's): per object over its poses, then
+/// averaged over objects.
+fn seed_row(episodes: &[&Episode], objects: &[String], method: &str, seed: u64) -> SeedRow {
+    let per = |f: &dyn Fn(&Episode) -> f64| -> Mmm {
+        let sums: Vec<Summary> = objects
+            .iter()
+            .filter_map(|o| {
+                let v: Vec<f64> =
+                    episodes.iter().filter(|e| &e.object == o && e.method == method).map(|e| f(e)).collect();
+                Summary::of(&v)
+            })
+            .collect();
+        Mmm::of(Summary::average(&sums))
+    };
+    SeedRow { seed, pos_mm: per(&|e| e.pos_mm), ori_deg: per(&|e| e.ori_deg), hpos_mm: per(&|e| e.hpos_mm) }
+}
+
+/// Table I rows.
+pub fn table(episodes: &[Episode], objects: &[String], methods: &[String], seeds: &[u64]) -> Vec<MethodRow> {
+    methods
+        .iter()
+        .map(|m| {
+            let per_seed: Vec<SeedRow> = seeds
+                .iter()
+                .map(|&s| {
+                    let eps: Vec<&Episode> = episodes.iter().filter(|e| e.seed == s).collect();
+                    seed_row(&eps, objects, m, s)
+                })
+                .collect();
+            let pick = |f: fn(&SeedRow) -> Mmm| Mmm::mean_of(&per_seed.iter().map(f).collect::<Vec<_>>());
+            MethodRow {
+                name: m.clone(),
+                pos_mm: pick(|r| r.pos_mm),
+                ori_deg: pick(|r| r.ori_deg),
+                hpos_mm: pick(|r| r.hpos_mm),
+                pos_mean_seed_sd: sd(&per_seed.iter().map(|r| r.pos_mm.mean).collect::<Vec<_>>()),
+                ori_mean_seed_sd: sd(&per_seed.iter().map(|r| r.ori_deg.mean).collect::<Vec<_>>()),
+                per_seed,
+            }
+        })
+        .collect()
+}
+
+/// The paper's three Table I findings, decided on the mean errors.
+pub fn findings(rows: &[MethodRow], paper: &[PaperRow]) -> Vec<Finding> {
+    let mut out = Vec::new();
+    let get = |n: &str| rows.iter().find(|r| r.name == n).map(|r| (r.pos_mm.mean, r.ori_deg.mean));
+    let pp = |n: &str| paper.iter().find(|r| r.name == n).map(|r| (r.pos_mm.mean, r.ori_deg.mean));
+    let p2 = |n: &str| pp(n).map(|(p, o)| format!("{p:.1}/{o:.1}")).unwrap_or_else(|| "–".into());
+    let p1 = |n: &str| pp(n).map(|(p, _)| format!("{p:.1}")).unwrap_or_else(|| "–".into());
+    if let (Some(vs), Some(bp), Some(fp)) = (get("Visual Servoing"), get("Batch (Prior)"), get("Filtering (Prior)")) {
+        let holds = bp.0 < vs.0 && fp.0 < vs.0 && bp.1 < vs.1 && fp.1 < vs.1;
+        out.push(Finding {
+            claim: "Fusing predictions (Batch / Filtering with Prior) beats Visual Servoing".into(),
+            holds,
+            evidence: format!(
+                "mean position / orientation error: Visual Servoing {:.1} mm / {:.1}°, Batch (Prior) {:.1} mm / {:.1}°, Filtering (Prior) {:.1} mm / {:.1}° (paper: {}, {}, {})",
+                vs.0,
+                vs.1,
+                bp.0,
+                bp.1,
+                fp.0,
+                fp.1,
+                p2("Visual Servoing"),
+                p2("Batch (Prior)"),
+                p2("Filtering (Prior)")
+            ),
+        });
+    }
+    let fam = |f: &str| -> Option<[(f64, f64); 3]> {
+        Some([get(&format!("{f} (Prior)"))?, get(&format!("{f} (Dropout)"))?, get(&format!("{f} (Predicted)"))?])
+    };
+    if let (Some(b), Some(f)) = (fam("Batch"), fam("Filtering")) {
+        let holds = b[0].0 < b[1].0 && b[0].0 < b[2].0 && f[0].0 < f[1].0 && f[0].0 < f[2].0;
+        let u = ["Prior", "Dropout", "Predicted"];
+        let pb: Vec<String> = u.iter().map(|x| p1(&format!("Batch ({x})"))).collect();
+        let pf: Vec<String> = u.iter().map(|x| p1(&format!("Filtering ({x})"))).collect();
+        out.push(Finding {
+            claim: "A constant Prior uncertainty beats Dropout and Predicted (mean position error, Batch and Filtering)".into(),
+            holds,
+            evidence: format!(
+                "Batch: Prior {:.1}, Dropout {:.1}, Predicted {:.1} mm; Filtering: Prior {:.1}, Dropout {:.1}, Predicted {:.1} mm (paper: {}; {})",
+                b[0].0,
+                b[1].0,
+                b[2].0,
+                f[0].0,
+                f[1].0,
+                f[2].0,
+                pb.join(", "),
+                pf.join(", ")
+            ),
+        });
+        let diff = (0..3).map(|i| f[i].0 - b[i].0).sum::<f64>() / 3.0;
+        let pd: Vec<String> = u
+            .iter()
+            .map(|x| match (pp(&format!("Filtering ({x})")), pp(&format!("Batch ({x})"))) {
+                (Some(a), Some(b)) => format!("{:+.1}", a.0 - b.0),
+                _ => "–".into(),
+            })
+            .collect();
+        out.push(Finding {
+            claim: "Filtering is at least as good as Batch (mean position error averaged over the three uncertainties, within 0.1 mm)".into(),
+            holds: diff <= 0.1,
+            evidence: format!(
+                "Filtering − Batch: Prior {:+.2}, Dropout {:+.2}, Predicted {:+.2} mm, average {:+.2} mm (paper: {})",
+                f[0].0 - b[0].0,
+                f[1].0 - b[1].0,
+                f[2].0 - b[2].0,
+                diff,
+                pd.join(", ")
+            ),
+        });
+    }
+    out
+}
+
+/// The report of a run.
+pub fn report(run: &ReachingRun, provenance: Provenance) -> Result<ReachingReport> {
+    let names: Vec<String> = run.methods.iter().map(|m| m.name().to_string()).collect();
+    let rows = table(&run.episodes, &run.objects, &names, &run.seeds);
+    let paper: Vec<PaperRow> = paper::table1()?
+        .rows
+        .iter()
+        .map(|r| PaperRow {
+            name: r.name().to_string(),
+            pos_mm: Mmm { mean: r.pos_mm[0], min: r.pos_mm[1], max: r.pos_mm[2] },
+            ori_deg: Mmm { mean: r.ori_deg[0], min: r.ori_deg[1], max: r.ori_deg[2] },
+        })
+        .collect();
+    let findings = findings(&rows, &paper);
+    Ok(ReachingReport {
+        provenance,
+        objects: run.objects.clone(),
+        poses_per_object: run.poses,
+        seeds: run.seeds.clone(),
+        methods: rows,
+        paper,
+        findings,
+        object_info: run.object_info.clone(),
+        episodes: run.episodes.clone(),
+    })
+}
+
+fn document(r: &ReachingReport) -> Result<Document> {
+    let multi = r.seeds.len() > 1;
+    let source = paper::table1()?.source;
+    let intro = format!(
+        "{} objects ({}) × {} poses × {} methods{}. Error between the final tcp pose and the true (artificial) \
+         bottleneck: position = 3-D distance in mm, orientation = yaw difference in degrees. Mean, min and max are \
+         computed per object over its poses, then averaged over objects (as in the paper){}. *paper* columns: {source}.",
+        r.objects.len(),
+        r.objects.join(", "),
+        r.poses_per_object,
+        r.methods.len(),
+        if multi { format!(" × {} training seeds", r.seeds.len()) } else { String::new() },
+        if multi { "; then averaged over the training seeds, ± the standard deviation of the mean between seeds" } else { "" }
+    );
+    let mut table = Table::new([
+        "Method",
+        "Pos mean",
+        "*paper*",
+        "Ori mean",
+        "*paper*",
+        "Pos min",
+        "*paper*",
+        "Ori min",
+        "*paper*",
+        "Pos max",
+        "*paper*",
+        "Ori max",
+        "*paper*",
+        "Horiz. pos mean",
+    ]);
+    let mut tex = Table::new(["Estimation Method", "Pos", "Ori", "Pos", "Ori", "Pos", "Ori"]);
+    for m in &r.methods {
+        let p = r.paper.iter().find(|p| p.name == m.name);
+        let pv = |f: &dyn Fn(&PaperRow) -> f64| p.map(|p| format!("*{}*", fmt1(f(p)))).unwrap_or_else(|| "–".into());
+        let sd = |v: f64| if multi { format!(" ±{v:.1}") } else { String::new() };
+        table.push(vec![
+            m.name.clone(),
+            fmt1(m.pos_mm.mean) + &sd(m.pos_mean_seed_sd),
+            pv(&|p| p.pos_mm.mean),
+            fmt1(m.ori_deg.mean) + &sd(m.ori_mean_seed_sd),
+            pv(&|p| p.ori_deg.mean),
+            fmt1(m.pos_mm.min),
+            pv(&|p| p.pos_mm.min),
+            fmt1(m.ori_deg.min),
+            pv(&|p| p.ori_deg.min),
+            fmt1(m.pos_mm.max),
+            pv(&|p| p.pos_mm.max),
+            fmt1(m.ori_deg.max),
+            pv(&|p| p.ori_deg.max),
+            fmt1(m.hpos_mm.mean),
+        ]);
+        tex.push(vec![
+            m.name.clone(),
+            fmt1(m.pos_mm.mean),
+            fmt1(m.ori_deg.mean),
+            fmt1(m.pos_mm.min),
+            fmt1(m.ori_deg.min),
+            fmt1(m.pos_mm.max),
+            fmt1(m.ori_deg.max),
+        ]);
+    }
+    let tex_head = " & \\multicolumn{2}{c}{Mean Error} & \\multicolumn{2}{c}{Min Error} & \\multicolumn{2}{c}{Max Error}\\\\\n\\cmidrule(lr){2-3} \\cmidrule(lr){4-5} \\cmidrule(lr){6-7}\nEstimation Method & Pos & Ori & Pos & Ori & Pos & Ori \\\\\n";
+    let mut sections = Vec::new();
+    if multi {
+        let mut t = Table::new(["Method", "seed", "Pos mean", "Ori mean", "Pos min", "Ori min", "Pos max", "Ori max"]);
+        for m in &r.methods {
+            for s in &m.per_seed {
+                t.push(vec![
+                    m.name.clone(),
+                    s.seed.to_string(),
+                    fmt1(s.pos_mm.mean),
+                    fmt1(s.ori_deg.mean),
+                    fmt1(s.pos_mm.min),
+                    fmt1(s.ori_deg.min),
+                    fmt1(s.pos_mm.max),
+                    fmt1(s.ori_deg.max),
+                ]);
+            }
+        }
+        sections.push(("Per training seed".to_string(), t.markdown()));
+    }
+    let mut info = Table::new(if multi {
+        vec!["object", "seed", "D samples", "validation RMS x (mm)", "y (mm)", "yaw (°)"]
+    } else {
+        vec!["object", "D samples", "validation RMS x (mm)", "y (mm)", "yaw (°)"]
+    });
+    for o in &r.object_info {
+        let mut row = vec![o.name.clone()];
+        if multi {
+            row.push(o.seed.to_string());
+        }
+        row.extend([
+            o.dataset_samples.to_string(),
+            format!("{:.1}", o.val_rms[0]),
+            format!("{:.1}", o.val_rms[1]),
+            format!("{:.1}", o.val_rms[2]),
+        ]);
+        info.push(row);
+    }
+    sections.push(("f per object".to_string(), info.markdown()));
+    let mut episodes = Table::new([
+        "object",
+        "method",
+        "seed",
+        "pose",
+        "object_x",
+        "object_y",
+        "object_yaw_deg",
+        "bottleneck_x",
+        "bottleneck_y",
+        "bottleneck_z",
+        "bottleneck_yaw_deg",
+        "final_x",
+        "final_y",
+        "final_z",
+        "final_yaw_deg",
+        "pos_err_mm",
+        "hpos_err_mm",
+        "ori_err_deg",
+        "steps",
+        "predictions",
+    ]);
+    for e in &r.episodes {
+        let f5 = |v: f64| format!("{v:.5}");
+        let f3 = |v: f64| format!("{v:.3}");
+        episodes.push(vec![
+            e.object.clone(),
+            e.method.clone(),
+            e.seed.to_string(),
+            e.pose.to_string(),
+            f5(e.object_pose[0]),
+            f5(e.object_pose[1]),
+            f3(e.object_pose[2].to_degrees()),
+            f5(e.bottleneck[0]),
+            f5(e.bottleneck[1]),
+            f5(e.bottleneck[2]),
+            f3(e.bottleneck[3].to_degrees()),
+            f5(e.final_tcp[0]),
+            f5(e.final_tcp[1]),
+            f5(e.final_tcp[2]),
+            f3(e.final_tcp[3].to_degrees()),
+            f3(e.pos_mm),
+            f3(e.hpos_mm),
+            f3(e.ori_deg),
+            e.steps.to_string(),
+            e.predictions.to_string(),
+        ]);
+    }
+    Ok(Document {
+        stem: "reaching".into(),
+        title: "Table I in simulation: target reaching".into(),
+        provenance: r.provenance.clone(),
+        intro,
+        table,
+        after_table: String::new(),
+        tex: (tex, Some(tex_head.into())),
+        findings: r.findings.clone(),
+        sections,
+        episodes,
+        json: serde_json::to_value(r).map_err(|e| crate::Error::Invalid(format!("encoding the report: {e}")))?,
+    })
+}
+
+/// Writes reaching.{md,csv,tex,json} into `out`.
+pub fn write(r: &ReachingReport, out: &Path) -> Result<()> {
+    document(r)?.write(out)
+}
