@@ -241,18 +241,20 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
         .map(|(_, _, r)| if *r == "f" { cfg.collect.trajectories_d } else { cfg.collect.trajectories_e } as f64)
         .collect();
     let owner = balance(&costs, opts.shard.map_or(1, |s| s.count));
+    let mut ready = std::collections::HashMap::new();
     for (k, &(ti, s, role)) in training.iter().enumerate() {
         if mine(opts.shard, owner[k]) {
-            let (_, _, (tc, tt)) = network(cache, code, &setups[ti], cfg, role, s, hooks)?;
+            let (t, u, (tc, tt)) = network(cache, code, &setups[ti], cfg, role, s, hooks)?;
             t_collect += tc;
             t_train += tt;
+            ready.insert((ti, s, role), (t, u));
         }
     }
     // Then the episodes, dealt round robin, (task, seed) by (task, seed).
     let mut episodes = Vec::new();
     let mut networks = Vec::new();
     let mut index = 0usize;
-    for setup in &setups {
+    for (ti, setup) in setups.iter().enumerate() {
         let name = setup.task.name();
         let objects = sample_object_poses(setup.task, &cfg.task_space, opts.poses, opts.seed)?;
         for &s in seeds {
@@ -269,12 +271,19 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
             if jobs.is_empty() {
                 continue;
             }
-            let t = Instant::now();
-            let (f, fu, (tc1, _)) = network(cache, code, setup, cfg, "f", s, hooks)?;
-            let (g, gu, (tc2, _)) = network(cache, code, setup, cfg, "g", s, hooks)?;
-            let tn = t.elapsed().as_secs_f64();
-            t_collect += tc1 + tc2;
-            t_train += tn - tc1 - tc2;
+            // Networks this process trained above, or another shard's (waited for, read).
+            let mut net = |role: &'static str| -> Result<(Trained, Unit)> {
+                if let Some(v) = ready.remove(&(ti, s, role)) {
+                    return Ok(v);
+                }
+                let t = Instant::now();
+                let (tr, u, (tc, _)) = network(cache, code, setup, cfg, role, s, hooks)?;
+                t_collect += tc;
+                t_train += t.elapsed().as_secs_f64() - tc;
+                Ok((tr, u))
+            };
+            let (f, fu) = net("f")?;
+            let (g, gu) = net("g")?;
             networks.push(NetErrors { task: name.into(), seed: s, f: val_mm_deg(&f), g: val_mm_deg(&g) });
             let nets = Nets { f, g, keys: [fu, gu] };
             (hooks.stage)(&format!("{name}: {} episodes (seed {s})", jobs.len()));

@@ -177,18 +177,20 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
     // Training first: f of every (object, seed), dealt to the shards by cost.
     let training: Vec<(usize, u64)> = (0..setups.len()).flat_map(|o| seeds.iter().map(move |&s| (o, s))).collect();
     let owner = balance(&vec![cfg.collect.trajectories_d as f64; training.len()], n);
+    let mut ready = std::collections::HashMap::new();
     for (k, &(o, s)) in training.iter().enumerate() {
         if mine(opts.shard, owner[k]) {
-            let (_, _, (tc, tt)) = network(cache, code, &setups[o].0, cfg, "f", s, hooks)?;
+            let (t, u, (tc, tt)) = network(cache, code, &setups[o].0, cfg, "f", s, hooks)?;
             t_collect += tc;
             t_train += tt;
+            ready.insert((o, s), (t, u));
         }
     }
     // Then the approaches, dealt round robin, (object, seed) by (object, seed).
     let mut episodes = Vec::new();
     let mut infos = Vec::new();
     let mut index = 0usize;
-    for (setup, b_obj, margin) in &setups {
+    for (o, (setup, b_obj, margin)) in setups.iter().enumerate() {
         let name = setup.name();
         let poses = test_poses(cfg, &name, opts.poses, opts.seed, *margin);
         for &s in seeds {
@@ -202,10 +204,17 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
             if jobs.is_empty() {
                 continue;
             }
-            let t = Instant::now();
-            let (tr, fu, (tc, _)) = network(cache, code, setup, cfg, "f", s, hooks)?;
-            t_collect += tc;
-            t_train += t.elapsed().as_secs_f64() - tc;
+            // The network this process trained above, or another shard's (waited for, read).
+            let (tr, fu) = match ready.remove(&(o, s)) {
+                Some(v) => v,
+                None => {
+                    let t = Instant::now();
+                    let (tr, fu, (tc, _)) = network(cache, code, setup, cfg, "f", s, hooks)?;
+                    t_collect += tc;
+                    t_train += t.elapsed().as_secs_f64() - tc;
+                    (tr, fu)
+                }
+            };
             let v = tr.info.val;
             infos.push(ObjectInfo {
                 name: name.clone(),
