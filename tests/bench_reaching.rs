@@ -1,5 +1,7 @@
 //! A quick `bench reaching` end to end: one object, few trajectories, two poses; the four output
-//! files parse, hold every method, and the Oracle reveals only controller error.
+//! files parse, hold every method, and the Oracle reveals only controller error; a rerun reads
+//! every unit back and gives the identical records; two training seeds give per-seed and mean
+//! figures over the same test poses.
 
 use c2f::bench::plan::Seeds;
 use c2f::bench::reaching::{run, ReachingOptions};
@@ -55,4 +57,28 @@ fn quick_reaching_bench_writes_every_method() {
     for e in r.episodes.iter().filter(|e| e.method == "Oracle") {
         assert!(e.pos_mm <= 1.0 && e.ori_deg <= 0.2, "Oracle error {:.3} mm / {:.3}°", e.pos_mm, e.ori_deg);
     }
+    // A rerun on the same cache builds nothing and gives the same records.
+    let (_, built) = cache.counts();
+    let again = run(&cfg, &opts, &cache, &Hooks::silent()).unwrap().unwrap();
+    assert_eq!(cache.counts().1, built, "a warm rerun built units");
+    let ser = |r: &c2f::bench::reaching::ReachingRun| serde_json::to_string(&r.episodes).unwrap();
+    assert_eq!(ser(&r), ser(&again));
+    // Two training seeds: seed 3's episodes unchanged, seed 4's on the same poses.
+    let two = ReachingOptions { seeds: Seeds::parse("3,4", 3).unwrap(), ..opts.clone() };
+    let r2 = run(&cfg, &two, &cache, &Hooks::silent()).unwrap().unwrap();
+    assert_eq!(r2.episodes.len(), 2 * 2 * 11);
+    let of = |s: u64| r2.episodes.iter().filter(|e| e.seed == s).cloned().collect::<Vec<_>>();
+    assert_eq!(serde_json::to_string(&of(3)).unwrap(), ser(&r));
+    for (a, b) in of(3).iter().zip(&of(4)) {
+        assert_eq!((a.pose, &a.method, a.object_pose), (b.pose, &b.method, b.object_pose));
+    }
+    let rep = c2f::report::reaching::report(&r2, Provenance::new(&cfg, 3, &[3, 4])).unwrap();
+    for m in &rep.methods {
+        assert_eq!(m.per_seed.len(), 2);
+        let mean = (m.per_seed[0].pos_mm.mean + m.per_seed[1].pos_mm.mean) / 2.0;
+        assert!((m.pos_mm.mean - mean).abs() < 1e-9 && m.pos_mean_seed_sd >= 0.0, "{}", m.name);
+    }
+    c2f::report::reaching::write(&rep, &out).unwrap();
+    let md = std::fs::read_to_string(out.join("reaching.md")).unwrap();
+    assert!(md.contains("Per training seed") && md.contains(" ±"));
 }

@@ -30,8 +30,16 @@ fn c2f() -> Command {
 }
 
 #[test]
-fn registry_has_the_eight_tasks_with_scenes_and_demos_above_the_object() {
-    assert_eq!(tasks::names(), ["bottle", "plate", "screwdriver", "lid", "hammer", "scoop", "knife", "plug"]);
+fn registry_has_the_papers_tasks_with_scenes_and_demos_above_the_object() {
+    // Every task of the paper's Table II is registered (a user's ninth task is welcome), once.
+    let names = tasks::names();
+    for t in ["bottle", "plate", "screwdriver", "lid", "hammer", "scoop", "knife", "plug"] {
+        assert!(names.iter().any(|n| n == t), "{t} is not registered");
+    }
+    let mut unique = names.clone();
+    unique.sort();
+    unique.dedup();
+    assert_eq!(unique.len(), names.len(), "a task is registered twice: {names:?}");
     let cfg = Config::default();
     for task in tasks::registry().iter().copied() {
         let mut env = TaskEnv::new(task, &cfg).unwrap_or_else(|e| panic!("{}: {e}", task.name()));
@@ -88,7 +96,10 @@ fn offset_start_fails_the_high_precision_tasks() {
     let cfg = Config::default();
     let opts = EpisodeOptions::default();
     let high: Vec<_> = tasks::registry().iter().copied().filter(|t| t.spec().high_precision).collect();
-    assert_eq!(high.iter().map(|t| t.name()).collect::<Vec<_>>(), ["screwdriver", "knife", "plug"]);
+    let names: Vec<&str> = high.iter().map(|t| t.name()).collect();
+    for t in ["screwdriver", "knife", "plug"] {
+        assert!(names.contains(&t), "{t} must be a high-precision task: {names:?}");
+    }
     for task in high {
         let d = demo(task);
         let poses = episode::sample_object_poses(task, &cfg.task_space, 3, SEED).unwrap();
@@ -127,18 +138,20 @@ fn hammer_needs_a_strike_not_a_slow_push() {
 }
 
 #[test]
-fn episodes_are_deterministic() {
+fn episodes_are_deterministic_for_every_task() {
     let cfg = Config::default();
     let opts = EpisodeOptions::default();
-    for name in ["scoop", "plug"] {
-        let task = tasks::find(name).unwrap();
+    for task in tasks::registry().iter().copied() {
+        let name = task.name();
         let d = demo(task);
-        let poses = episode::sample_object_poses(task, &cfg.task_space, 3, 5).unwrap();
-        assert_eq!(poses, episode::sample_object_poses(task, &cfg.task_space, 3, 5).unwrap());
+        let poses = episode::sample_object_poses(task, &cfg.task_space, 2, 5).unwrap();
+        assert_eq!(poses, episode::sample_object_poses(task, &cfg.task_space, 2, 5).unwrap());
         let a = episode::evaluate(task, &d, &cfg, &poses, EpisodeStart::Oracle, &opts).unwrap();
         let b = episode::evaluate(task, &d, &cfg, &poses, EpisodeStart::Oracle, &opts).unwrap();
-        let ma: Vec<_> = a.results.iter().map(|(_, o)| o.metrics.clone()).collect();
-        let mb: Vec<_> = b.results.iter().map(|(_, o)| o.metrics.clone()).collect();
+        // The whole outcome: verdict, reason, every measurement, the steps taken.
+        let whole = |o: &episode::Outcome| (o.success, o.reason.clone(), o.metrics.clone(), o.steps);
+        let ma: Vec<_> = a.results.iter().map(|(_, o)| whole(o)).collect();
+        let mb: Vec<_> = b.results.iter().map(|(_, o)| whole(o)).collect();
         assert_eq!(ma, mb, "{name}");
     }
 }

@@ -287,4 +287,57 @@ mod tests {
         assert_ne!(a.fingerprint(&pats), c.fingerprint(&pats));
         assert_eq!(a.fingerprint(&["src/sim/"]), c.fingerprint(&["src/sim/"]));
     }
+
+    /// Every key of one task's units (D, E, f, g and one episode) under `code`.
+    fn task_keys(code: Code, task: &str) -> Vec<String> {
+        let cfg = Config::default();
+        let t = crate::tasks::find(task).unwrap();
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("assets/demos/{task}.yaml"));
+        let demo = crate::tasks::demo::Demo::load(&path, Some(task), &cfg).unwrap();
+        let setup = crate::tasks::setup::TaskSetup::new(t, demo, &path);
+        let d = dataset_unit(code, &setup, &cfg, Kind::D, 0);
+        let e = dataset_unit(code, &setup, &cfg, Kind::E, 0);
+        let f = network_unit(code, task, "f", &d, &cfg, 0);
+        let g = network_unit(code, task, "g", &e, &cfg, 0);
+        let ep = episode_unit(code, "imitation", &setup, &cfg, "vs", 0, 0, &[&f, &g], serde_json::json!({}));
+        [d, e, f, g, ep].into_iter().map(|u| u.key).collect()
+    }
+
+    /// The built table with `path`'s hash replaced.
+    fn edited(path: &str) -> Vec<(&'static str, &'static str)> {
+        let v: Vec<(&'static str, &'static str)> =
+            Code::built().files().iter().map(|&(p, h)| if p == path { (p, "edited") } else { (p, h) }).collect();
+        assert!(v.iter().any(|(p, h)| *p == path && *h == "edited"), "{path} is not a source file");
+        v
+    }
+
+    #[test]
+    fn a_task_file_invalidates_that_tasks_units_only_and_writers_none() {
+        let built = Code::built();
+        let (plug, bottle) = (task_keys(built, "plug"), task_keys(built, "bottle"));
+        let t = edited("src/tasks/plug.rs");
+        let c = Code::from_table(&t);
+        let (plug2, bottle2) = (task_keys(c, "plug"), task_keys(c, "bottle"));
+        assert!(plug.iter().zip(&plug2).all(|(a, b)| a != b), "plug's units must all change");
+        assert_eq!(bottle, bottle2, "bottle's units must not change");
+        // The report writers, the command line and the configuration code shape no unit.
+        for f in [
+            "src/report/mod.rs",
+            "src/report/imitation.rs",
+            "src/report/figure.rs",
+            "src/cli/bench.rs",
+            "src/config.rs",
+        ] {
+            let t = edited(f);
+            assert_eq!(task_keys(Code::from_table(&t), "plug"), plug, "{f} invalidated units");
+        }
+        // Training code invalidates the networks and the episodes, not the datasets.
+        let t = edited("src/learn/train.rs");
+        let k = task_keys(Code::from_table(&t), "plug");
+        assert_eq!(k[..2], plug[..2]);
+        assert!(k[2..].iter().zip(&plug[2..]).all(|(a, b)| a != b));
+        // The simulation invalidates everything.
+        let t = edited("src/sim/world.rs");
+        assert!(task_keys(Code::from_table(&t), "bottle").iter().zip(&bottle).all(|(a, b)| a != b));
+    }
 }
