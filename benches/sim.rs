@@ -42,7 +42,7 @@ fn fps(cam: &mut Camera, world: &mut World, secs: f64) -> f64 {
 
 fn bench_render(c: &mut Criterion) {
     let cfg = Config::default();
-    let mut world = World::load("arm", &cfg).expect("arm");
+    let mut world = World::load("arm", &cfg.world()).expect("arm");
     world.teleport(&vertical(0.6, 0.0, 0.35, 0.0)).expect("pose");
     let mut cam = Camera::wrist(world.model(), &world.arm, 64).expect("EGL");
     c.bench_function("wrist render 64x64 (harness settings)", |b| {
@@ -51,7 +51,7 @@ fn bench_render(c: &mut Criterion) {
     // Same scene and state with MuJoCo's default visual quality (4096² shadow map, 4× MSAA,
     // shadow-casting lights): the ratio is what the scene's settings buy.
     let dmodel = default_visual_model();
-    let mut dworld = World::new(dmodel.clone(), &cfg).expect("world");
+    let mut dworld = World::new(dmodel.clone(), &cfg.world()).expect("world");
     dworld.teleport(&vertical(0.6, 0.0, 0.35, 0.0)).expect("pose");
     let mut dcam = Camera::wrist(&dmodel, &dworld.arm, 64).expect("EGL");
     let ours = fps(&mut cam, &mut world, 2.0);
@@ -67,7 +67,7 @@ fn bench_render(c: &mut Criterion) {
 
 fn bench_physics(c: &mut Criterion) {
     let cfg = Config::default();
-    let mut world = World::load("arm", &cfg).expect("arm");
+    let mut world = World::load("arm", &cfg.world()).expect("arm");
     world.teleport(&vertical(0.6, 0.0, 0.35, 0.0)).expect("pose");
     c.bench_function("physics step (mj_step, arm scene)", |b| b.iter(|| world.data.step()));
     let target = vertical(0.6, 0.0, 0.35, 0.0);
@@ -76,7 +76,7 @@ fn bench_physics(c: &mut Criterion) {
 
 fn bench_ik(c: &mut Criterion) {
     let cfg = Config::default();
-    let mut world = World::load("arm", &cfg).expect("arm");
+    let mut world = World::load("arm", &cfg.world()).expect("arm");
     let start = vertical(0.6, 0.0, 0.35, 0.0);
     world.teleport(&start).expect("pose");
     let q0: Joints = world.commanded_joints();

@@ -5,7 +5,7 @@ use c2f::sim::pose::vertical;
 use c2f::sim::{Camera, World};
 fn main() {
     let secs: f64 = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(3.0);
-    let mut w = World::load("arm", &Config::default()).expect("arm");
+    let mut w = World::load("arm", &Config::default().world()).expect("arm");
     // The home posture, so that MuJoCo's Python renderer can be timed on the same view
     // (scripts/peer_render.py).
     w.teleport_joints(&c2f::sim::robot::Joints::from(c2f::sim::robot::HOME));

@@ -18,7 +18,7 @@ impl Setup for Marker {
     fn name(&self) -> String {
         "arm-marker".into()
     }
-    fn new_scene(&self, cfg: &Config) -> c2f::Result<Box<dyn Scene>> {
+    fn new_scene(&self, cfg: &c2f::sim::WorldSettings) -> c2f::Result<Box<dyn Scene>> {
         Ok(Box::new(World::load("arm", cfg)?))
     }
     fn bottleneck(&self) -> Pose {
@@ -47,7 +47,7 @@ fn small_cfg(n: usize) -> Config {
 fn labels_agree_with_geometry() {
     let cfg = small_cfg(2);
     for kind in [Kind::D, Kind::E] {
-        let ds = collect(&Marker, &cfg, kind, 2, 3, &|_| {}).unwrap();
+        let ds = collect(&Marker, &cfg.collect_settings(), kind, 2, 3, &|_| {}).unwrap();
         assert!(ds.len() > 5, "{kind:?}: only {} samples", ds.len());
         let b = Marker.bottleneck();
         let mut worst = (0.0f64, 0.0f64);
@@ -83,11 +83,11 @@ fn labels_agree_with_geometry() {
 #[test]
 fn same_seed_gives_byte_identical_datasets() {
     let cfg = small_cfg(3);
-    let a = collect(&Marker, &cfg, Kind::D, 3, 11, &|_| {}).unwrap();
-    let b = collect(&Marker, &cfg, Kind::D, 3, 11, &|_| {}).unwrap();
+    let a = collect(&Marker, &cfg.collect_settings(), Kind::D, 3, 11, &|_| {}).unwrap();
+    let b = collect(&Marker, &cfg.collect_settings(), Kind::D, 3, 11, &|_| {}).unwrap();
     assert!(a.images == b.images, "images differ");
     assert!(a.samples == b.samples, "labels differ");
-    let c = collect(&Marker, &cfg, Kind::D, 3, 12, &|_| {}).unwrap();
+    let c = collect(&Marker, &cfg.collect_settings(), Kind::D, 3, 12, &|_| {}).unwrap();
     assert!(a.samples != c.samples, "another seed must give other trajectories");
 }
 
@@ -136,7 +136,7 @@ fn cache_is_reused_rebuilt_on_change_and_on_damage() {
 #[test]
 fn zero_trajectories_is_an_error() {
     let cfg = small_cfg(1);
-    let e = collect(&Marker, &cfg, Kind::D, 0, 1, &|_| {}).unwrap_err();
+    let e = collect(&Marker, &cfg.collect_settings(), Kind::D, 0, 1, &|_| {}).unwrap_err();
     assert!(e.to_string().contains("at least 1"), "{e}");
     let e = Config::from_yaml_str("collect:\n  trajectories_d: 0\n", "x.yaml").unwrap_err();
     assert!(e.to_string().contains("trajectories_d"), "{e}");

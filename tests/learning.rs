@@ -13,8 +13,8 @@ fn quick_training_learns_the_bottleneck() {
     let mut cfg = Config::default();
     cfg.train.max_epochs = 12;
     cfg.train.patience = 12;
-    let setup = ReachSetup::new(ReachObject::named("stapler").unwrap(), &cfg, 1).unwrap();
-    let ds = collect(&setup, &cfg, Kind::D, 25, 1, &|_| {}).unwrap();
+    let setup = ReachSetup::new(ReachObject::named("stapler").unwrap(), &cfg.world(), 1).unwrap();
+    let ds = collect(&setup, &cfg.collect_settings(), Kind::D, 25, 1, &|_| {}).unwrap();
     let t = train(&ds, &cfg.train, 1, "stapler", "f", &|_, _, _, _| {}).unwrap();
     let v = t.info.val;
     eprintln!(
@@ -41,8 +41,8 @@ fn quick_training_learns_the_bottleneck() {
 fn same_seed_gives_identical_weights() {
     let mut cfg = Config::default();
     cfg.train.max_epochs = 2;
-    let setup = ReachSetup::new(ReachObject::named("mug").unwrap(), &cfg, 2).unwrap();
-    let ds = collect(&setup, &cfg, Kind::E, 3, 2, &|_| {}).unwrap();
+    let setup = ReachSetup::new(ReachObject::named("mug").unwrap(), &cfg.world(), 2).unwrap();
+    let ds = collect(&setup, &cfg.collect_settings(), Kind::E, 3, 2, &|_| {}).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let mut files = Vec::new();
     for (i, seed) in [5u64, 5, 6].iter().enumerate() {

@@ -26,7 +26,7 @@ const ROTATION_DIFF_MIN: f64 = 3.0;
 const ZNEAR_MAX: f64 = 0.04;
 
 fn world(name: &str) -> World {
-    reach::load(name, &Config::default()).unwrap_or_else(|e| panic!("{name}: {e}"))
+    reach::load(name, &Config::default().world()).unwrap_or_else(|e| panic!("{name}: {e}"))
 }
 
 #[test]
@@ -209,7 +209,7 @@ fn object_file_is_wrapped_into_a_scene() {
     let obj = ReachObject::from_object_file(&file).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(obj.name(), "block");
     assert!(obj.scene().is_file());
-    let mut w = obj.load(&Config::default()).unwrap();
+    let mut w = obj.load(&Config::default().world()).unwrap();
     let ext = reach::extent(&w).unwrap();
     assert!((ext.footprint.width() - 0.16).abs() < 1e-9 && (ext.footprint.depth() - 0.08).abs() < 1e-9, "{ext:?}");
     assert!((ext.top - 0.08).abs() < 1e-9);

@@ -9,7 +9,7 @@ use c2f::sim::{Camera, Twist, World};
 use std::process::Command;
 
 fn world() -> World {
-    World::load("arm", &Config::default()).expect("arm scene loads")
+    World::load("arm", &Config::default().world()).expect("arm scene loads")
 }
 
 #[test]
@@ -121,7 +121,7 @@ fn wrist_image_is_not_blank_and_changes_when_the_arm_moves() {
 
 #[test]
 fn unknown_scene_lists_the_available_names() {
-    let e = World::load("no-such-scene", &Config::default()).err().expect("must fail");
+    let e = World::load("no-such-scene", &Config::default().world()).err().expect("must fail");
     let s = e.to_string();
     assert!(s.contains("no-such-scene") && s.contains("arm"), "{s}");
     let out = Command::new(env!("CARGO_BIN_EXE_c2f"))

@@ -21,7 +21,7 @@ fn demo_dir() -> PathBuf {
 }
 
 fn demo(task: &dyn Task) -> Demo {
-    Demo::load(&demo_dir().join(format!("{}.yaml", task.name())), Some(task.name()), &Config::default())
+    Demo::load(&demo_dir().join(format!("{}.yaml", task.name())), Some(task.name()), &Config::default().world())
         .unwrap_or_else(|e| panic!("{}: {e}", task.name()))
 }
 
@@ -42,7 +42,7 @@ fn registry_has_the_papers_tasks_with_scenes_and_demos_above_the_object() {
     assert_eq!(unique.len(), names.len(), "a task is registered twice: {names:?}");
     let cfg = Config::default();
     for task in tasks::registry().iter().copied() {
-        let mut env = TaskEnv::new(task, &cfg).unwrap_or_else(|e| panic!("{}: {e}", task.name()));
+        let mut env = TaskEnv::new(task, &cfg.world()).unwrap_or_else(|e| panic!("{}: {e}", task.name()));
         let r = env.object_radius();
         assert!(r <= task.spec().footprint, "{}: object radius {r:.3} m exceeds its footprint", task.name());
         let d = demo(task);
@@ -60,7 +60,7 @@ fn oracle_succeeds_on_19_of_20_poses_for_every_task() {
         let d = demo(task);
         let poses = episode::sample_object_poses(task, &cfg.task_space, 20, SEED).unwrap();
         let t0 = Instant::now();
-        let rep = episode::evaluate(task, &d, &cfg, &poses, EpisodeStart::Oracle, &opts).unwrap();
+        let rep = episode::evaluate(task, &d, &cfg.world(), &poses, EpisodeStart::Oracle, &opts).unwrap();
         eprintln!(
             "{}: {}/20 ({:.3} s per episode on {} threads)",
             task.name(),
@@ -85,7 +85,7 @@ fn noop_episode_fails_every_task() {
     for task in tasks::registry().iter().copied() {
         let d = demo(task).noop();
         let poses = episode::sample_object_poses(task, &cfg.task_space, 5, SEED).unwrap();
-        let rep = episode::evaluate(task, &d, &cfg, &poses, EpisodeStart::Oracle, &opts).unwrap();
+        let rep = episode::evaluate(task, &d, &cfg.world(), &poses, EpisodeStart::Oracle, &opts).unwrap();
         assert_eq!(rep.successes(), 0, "{}: the no-op episode succeeded", task.name());
         assert!(rep.results.iter().all(|(_, o)| o.reason.is_some()), "{}: failures must say why", task.name());
     }
@@ -104,7 +104,7 @@ fn offset_start_fails_the_high_precision_tasks() {
         let d = demo(task);
         let poses = episode::sample_object_poses(task, &cfg.task_space, 3, SEED).unwrap();
         for off in [[0.02, 0.0, 0.0], [-0.02, 0.0, 0.0], [0.0, 0.02, 0.0], [0.0, -0.02, 0.0]] {
-            let rep = episode::evaluate(task, &d, &cfg, &poses, EpisodeStart::Offset(off), &opts).unwrap();
+            let rep = episode::evaluate(task, &d, &cfg.world(), &poses, EpisodeStart::Offset(off), &opts).unwrap();
             assert_eq!(rep.successes(), 0, "{}: a start offset by {off:?} succeeded", task.name());
         }
     }
@@ -128,8 +128,8 @@ fn hammer_needs_a_strike_not_a_slow_push() {
         .collect();
     let poses = episode::sample_object_poses(task, &cfg.task_space, 4, SEED).unwrap();
     let opts = EpisodeOptions::default();
-    let fast = episode::evaluate(task, &d, &cfg, &poses, EpisodeStart::Oracle, &opts).unwrap();
-    let rep = episode::evaluate(task, &slow, &cfg, &poses, EpisodeStart::Oracle, &opts).unwrap();
+    let fast = episode::evaluate(task, &d, &cfg.world(), &poses, EpisodeStart::Oracle, &opts).unwrap();
+    let rep = episode::evaluate(task, &slow, &cfg.world(), &poses, EpisodeStart::Oracle, &opts).unwrap();
     for (_, o) in &rep.results {
         eprintln!("slow push: {:?}", o.metrics);
     }
@@ -146,8 +146,8 @@ fn episodes_are_deterministic_for_every_task() {
         let d = demo(task);
         let poses = episode::sample_object_poses(task, &cfg.task_space, 2, 5).unwrap();
         assert_eq!(poses, episode::sample_object_poses(task, &cfg.task_space, 2, 5).unwrap());
-        let a = episode::evaluate(task, &d, &cfg, &poses, EpisodeStart::Oracle, &opts).unwrap();
-        let b = episode::evaluate(task, &d, &cfg, &poses, EpisodeStart::Oracle, &opts).unwrap();
+        let a = episode::evaluate(task, &d, &cfg.world(), &poses, EpisodeStart::Oracle, &opts).unwrap();
+        let b = episode::evaluate(task, &d, &cfg.world(), &poses, EpisodeStart::Oracle, &opts).unwrap();
         // The whole outcome: verdict, reason, every measurement, the steps taken.
         let whole = |o: &episode::Outcome| (o.success, o.reason.clone(), o.metrics.clone(), o.steps);
         let ma: Vec<_> = a.results.iter().map(|(_, o)| whole(o)).collect();
@@ -193,7 +193,8 @@ fn malformed_demo_files_are_rejected_naming_the_field() {
     ];
     let dir = tempfile::tempdir().unwrap();
     for (what, text, needle) in cases {
-        let e = Demo::from_yaml_str(&text, "plug.yaml", Some("plug"), &Config::default()).unwrap_err().to_string();
+        let e =
+            Demo::from_yaml_str(&text, "plug.yaml", Some("plug"), &Config::default().world()).unwrap_err().to_string();
         assert!(e.contains(needle), "{what}: {e}");
         std::fs::write(dir.path().join("plug.yaml"), &text).unwrap();
         let out =

@@ -112,7 +112,7 @@ pub struct ApproachOptions {
 
 impl ApproachOptions {
     /// The task space grown by `margin` on every side as workspace bounds.
-    pub fn bounds_around(ts: &crate::config::TaskSpace, margin: f64) -> [f64; 4] {
+    pub fn bounds_around(ts: &crate::sim::settings::TaskSpace, margin: f64) -> [f64; 4] {
         let h = ts.size / 2.0 + margin;
         [ts.center_x - h, ts.center_x + h, ts.center_y - h, ts.center_y + h]
     }
@@ -143,7 +143,7 @@ pub fn approach(
     opt: &ApproachOptions,
     rng: &mut ChaCha8Rng,
 ) -> Result<ApproachResult> {
-    let caps = world.config().motion.clone();
+    let caps = world.settings().motion.clone();
     let dt = world.dt();
     let h = opt.height;
     let (w, hgt) = cam.size();

@@ -212,7 +212,7 @@ fn prepare(cfg: &Config, opts: &ImitationOptions) -> Result<Vec<TaskSetup>> {
             return Err(Error::Invalid(format!("--tasks lists '{name}' twice; list each task once")));
         }
         let demo_path = opts.demos.join(format!("{name}.yaml"));
-        let demo = Demo::load(&demo_path, Some(name), cfg)?;
+        let demo = Demo::load(&demo_path, Some(name), &cfg.world())?;
         setups.push(TaskSetup::new(task, demo, &demo_path));
     }
     Ok(setups)
@@ -309,7 +309,7 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
                         );
                         let ep = cache.get_or_build(&unit, || {
                             if state.is_none() {
-                                let env = setup.env(cfg)?;
+                                let env = setup.env(&cfg.world())?;
                                 let cam = Camera::wrist(env.world.model(), &env.world.arm, cfg.camera.wrist_size)?;
                                 let third = match opts.record {
                                     Some(_) => Some(Camera::scene(env.world.model(), &env.world.arm, 320, 240)?),

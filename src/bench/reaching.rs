@@ -156,8 +156,8 @@ fn prepare(cfg: &Config, opts: &ReachingOptions) -> Result<Vec<(ReachSetup, Pose
         if out.iter().any(|(s, _, _)| s.name() == name) {
             return Err(Error::Invalid(format!("object '{name}' is selected twice; list each object once")));
         }
-        let setup = ReachSetup::new(obj, cfg, sub_seed(opts.seed, &name))?;
-        let w = setup.new_world(cfg)?;
+        let setup = ReachSetup::new(obj, &cfg.world(), sub_seed(opts.seed, &name))?;
+        let w = setup.new_world(&cfg.world())?;
         let b_obj = reach::object_pose(&w)?.inverse() * setup.bottleneck();
         let margin = reach::footprint(&w).map(|f| f.radius()).unwrap_or(0.0);
         out.push((setup, b_obj, margin));
@@ -245,7 +245,7 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
                         );
                         let ep = cache.get_or_build(&unit, || {
                             if state.is_none() {
-                                let w = setup.new_world(cfg)?;
+                                let w = setup.new_world(&cfg.world())?;
                                 let c = Camera::wrist(w.model(), &w.arm, cfg.camera.wrist_size)?;
                                 *state = Some((w, c));
                             }

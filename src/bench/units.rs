@@ -200,7 +200,8 @@ pub fn dataset(
         Kind::E => cfg.collect.trajectories_e,
     };
     cache.get_or_build(&unit, || {
-        let mut ds = crate::learn::collect::collect(setup, cfg, kind, trajectories, seed, progress)?;
+        let mut ds =
+            crate::learn::collect::collect(setup, &cfg.collect_settings(), kind, trajectories, seed, progress)?;
         ds.meta.key = unit.key.clone();
         ds.meta.inputs = unit.inputs.clone();
         Ok(ds)
@@ -293,7 +294,7 @@ mod tests {
         let cfg = Config::default();
         let t = crate::tasks::find(task).unwrap();
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("assets/demos/{task}.yaml"));
-        let demo = crate::tasks::demo::Demo::load(&path, Some(task), &cfg).unwrap();
+        let demo = crate::tasks::demo::Demo::load(&path, Some(task), &cfg.world()).unwrap();
         let setup = crate::tasks::setup::TaskSetup::new(t, demo, &path);
         let d = dataset_unit(code, &setup, &cfg, Kind::D, 0);
         let e = dataset_unit(code, &setup, &cfg, Kind::E, 0);

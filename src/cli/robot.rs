@@ -11,7 +11,7 @@ use crate::sim::pose::vertical;
 use crate::sim::{Camera, World};
 
 pub fn render(cfg: &Config, scene: &str, out: &Path) -> anyhow::Result<()> {
-    let mut world = World::load(scene, cfg)?;
+    let mut world = World::load(scene, &cfg.world())?;
     let ts = &cfg.task_space;
     // A view from 35 cm above the task space centre, gripper half open.
     world.teleport(&vertical(ts.center_x, ts.center_y, 0.35, 0.0))?;
@@ -26,7 +26,7 @@ pub fn render(cfg: &Config, scene: &str, out: &Path) -> anyhow::Result<()> {
 }
 
 pub fn check(cfg: &Config, poses: usize, seed: u64) -> anyhow::Result<()> {
-    let mut world = World::load("arm", cfg)?;
+    let mut world = World::load("arm", &cfg.world())?;
     let t0 = Instant::now();
     let reach = check::reachability(&mut world, poses.max(1) * 10, seed);
     println!(

@@ -46,8 +46,8 @@ pub fn git_commit() -> String {
 /// Loads a task's demo from `dir`, checked against the task and its scene.
 pub fn load_demo(task: &'static dyn Task, dir: &Path, cfg: &Config) -> anyhow::Result<Demo> {
     let path = demo_path(dir, task.name());
-    let demo = Demo::load(&path, Some(task.name()), cfg)?;
-    let mut env = TaskEnv::new(task, cfg)?;
+    let demo = Demo::load(&path, Some(task.name()), &cfg.world())?;
+    let mut env = TaskEnv::new(task, &cfg.world())?;
     episode::check_demo(&mut env, &demo)?;
     Ok(demo)
 }
@@ -59,7 +59,7 @@ pub fn record_demo(cfg: &Config, list: &str, out: Option<&Path>) -> anyhow::Resu
     let mut failed = Vec::new();
     for task in tasks::parse_list(list)? {
         let t0 = Instant::now();
-        let mut env = TaskEnv::new(task, cfg)?;
+        let mut env = TaskEnv::new(task, &cfg.world())?;
         let (demo, verdict) = script::record(&mut env, &task.script(), &EpisodeOptions::default())?;
         episode::check_demo(&mut env, &demo)?;
         let path = demo_path(&dir, task.name());
@@ -124,7 +124,8 @@ pub fn oracle(cfg: &Config, a: &OracleArgs) -> anyhow::Result<()> {
     for task in tasks::parse_list(&a.tasks)? {
         let demo = load_demo(task, &dir, cfg).with_context(|| format!("task {}", task.name()))?;
         let poses = episode::sample_object_poses(task, &cfg.task_space, a.poses, a.seed)?;
-        let rep = episode::evaluate(task, &demo, cfg, &poses, EpisodeStart::Oracle, &EpisodeOptions::default())?;
+        let rep =
+            episode::evaluate(task, &demo, &cfg.world(), &poses, EpisodeStart::Oracle, &EpisodeOptions::default())?;
         println!("{}: {}/{}", task.name(), rep.successes(), a.poses);
         if a.verbose {
             for (p, o) in &rep.results {
@@ -161,7 +162,7 @@ pub fn render_task(cfg: &Config, name: &str, out: &Path) -> anyhow::Result<()> {
     let task = tasks::find(name)?;
     let demo = load_demo(task, &default_demo_dir(), cfg)?;
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let mut env = TaskEnv::new(task, cfg)?;
+    let mut env = TaskEnv::new(task, &cfg.world())?;
     env.reset(&demo.object_training_pose, &demo.bottleneck_in_robot, demo.initial_gripper())?;
     env.world.step();
     let (wrist, scene) = (out.join("wrist.png"), out.join("scene.png"));
@@ -203,7 +204,7 @@ pub fn report(cfg: &Config, out: &Path, poses: usize, seed: u64) -> anyhow::Resu
         let demo = load_demo(task, &dir, cfg)?;
         let name = task.name();
         // Images: at the bottleneck (training pose), then after the oracle episode there.
-        let mut env = TaskEnv::new(task, cfg)?;
+        let mut env = TaskEnv::new(task, &cfg.world())?;
         let train = ObjectPose::training(&cfg.task_space);
         env.reset(&train, &demo.bottleneck(&train), demo.initial_gripper())?;
         env.world.step();
@@ -225,17 +226,17 @@ pub fn report(cfg: &Config, out: &Path, poses: usize, seed: u64) -> anyhow::Resu
         // Oracle, null checks and the tolerance to a start off the bottleneck.
         let ps = episode::sample_object_poses(task, &cfg.task_space, poses, seed)?;
         let te = Instant::now();
-        let oracle = episode::evaluate(task, &demo, cfg, &ps, EpisodeStart::Oracle, &opts)?;
+        let oracle = episode::evaluate(task, &demo, &cfg.world(), &ps, EpisodeStart::Oracle, &opts)?;
         let per_ep = te.elapsed().as_secs_f64() / ps.len().max(1) as f64;
-        let noop = episode::evaluate(task, &demo.noop(), cfg, &ps, EpisodeStart::Oracle, &opts)?;
-        let off = episode::evaluate(task, &demo, cfg, &ps, EpisodeStart::Offset([0.02, 0.0, 0.0]), &opts)?;
+        let noop = episode::evaluate(task, &demo.noop(), &cfg.world(), &ps, EpisodeStart::Oracle, &opts)?;
+        let off = episode::evaluate(task, &demo, &cfg.world(), &ps, EpisodeStart::Offset([0.02, 0.0, 0.0]), &opts)?;
         let mut sweep = Vec::new();
         for mm in SWEEP_MM {
             let (mut ok, mut n) = (0, 0);
             for k in 0..4 {
                 let a = 0.4 + k as f64 * std::f64::consts::FRAC_PI_2;
                 let d = [mm * 1e-3 * a.cos(), mm * 1e-3 * a.sin(), 0.0];
-                let r = episode::evaluate(task, &demo, cfg, &ps, EpisodeStart::Offset(d), &opts)?;
+                let r = episode::evaluate(task, &demo, &cfg.world(), &ps, EpisodeStart::Offset(d), &opts)?;
                 ok += r.successes();
                 n += r.results.len();
             }

@@ -21,11 +21,11 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::learn::dataset::{Dataset, Kind, Sample};
 use crate::sim::motion::LineMove;
 use crate::sim::pose::{planar_in, vertical, vertical_part, xyz_yaw, yaw_of, Pose};
+use crate::sim::settings::WorldSettings;
 use crate::sim::Camera;
 use crate::tasks::setup::{Scene, Setup};
 
@@ -67,6 +67,17 @@ impl Default for CollectConfig {
             e_target_yaw_deg: 20.0,
         }
     }
+}
+
+/// What data collection needs: the world's settings, its own section and the wrist image size.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CollectSettings {
+    /// Simulation, motion, IK, task space.
+    pub world: WorldSettings,
+    /// The collection section.
+    pub collect: CollectConfig,
+    /// Wrist image side, pixels.
+    pub wrist_size: usize,
 }
 
 impl CollectConfig {
@@ -118,12 +129,12 @@ fn uniform(rng: &mut ChaCha8Rng, half: f64) -> f64 {
 }
 
 /// Start and target poses of trajectory `index`.
-pub fn trajectory_poses(cfg: &Config, bottleneck: &Pose, kind: Kind, seed: u64, index: usize) -> (Pose, Pose) {
+pub fn trajectory_poses(cfg: &CollectSettings, bottleneck: &Pose, kind: Kind, seed: u64, index: usize) -> (Pose, Pose) {
     let c = &cfg.collect;
     let mut rng = rng_for(seed, kind, index);
     let b = bottleneck.translation.vector;
     let by = yaw_of(&bottleneck.rotation);
-    let ts = &cfg.task_space;
+    let ts = &cfg.world.task_space;
     match kind {
         Kind::D => {
             let h = ts.size / 2.0;
@@ -178,7 +189,7 @@ fn run_trajectory(
     setup: &dyn Setup,
     scene: &mut dyn Scene,
     cam: &mut Camera,
-    cfg: &Config,
+    cfg: &CollectSettings,
     kind: Kind,
     seed: u64,
     index: usize,
@@ -191,10 +202,10 @@ fn run_trajectory(
     let n = cam.size().0 * cam.size().1 * 3;
     let mut out = Trajectory { samples: Vec::new(), images: Vec::new() };
     let h = bottleneck.translation.z;
-    let mut mv = LineMove::new(world.commanded_pose(), target, &cfg.motion);
+    let mut mv = LineMove::new(world.commanded_pose(), target, &cfg.world.motion);
     let dt = world.dt();
     // D: store while above h. E: the whole horizontal move (the tcp stays at h).
-    let max_steps = ((mv.duration() + cfg.motion.blend_time) / dt).ceil() as usize + 2;
+    let max_steps = ((mv.duration() + cfg.world.motion.blend_time) / dt).ceil() as usize + 2;
     for _ in 0..max_steps {
         let tcp = world.tcp_pose();
         if kind == Kind::D && tcp.translation.z <= h + 1e-4 {
@@ -220,7 +231,7 @@ pub type Progress<'a> = &'a (dyn Fn(usize) + Sync);
 /// dataset's `meta.key` and `meta.inputs` are left for the cache unit that stores it to fill).
 pub fn collect(
     setup: &dyn Setup,
-    cfg: &Config,
+    cfg: &CollectSettings,
     kind: Kind,
     trajectories: usize,
     seed: u64,
@@ -231,12 +242,12 @@ pub fn collect(
     }
     let t0 = Instant::now();
     let done = std::sync::atomic::AtomicUsize::new(0);
-    let size = cfg.camera.wrist_size;
+    let size = cfg.wrist_size;
     let results: Vec<Result<Trajectory>> = (0..trajectories)
         .into_par_iter()
         .map_init(
             || -> Result<(Box<dyn Scene>, Camera)> {
-                let mut s = setup.new_scene(cfg)?;
+                let mut s = setup.new_scene(&cfg.world)?;
                 let w = s.world();
                 let c = Camera::wrist(w.model(), &w.arm, size)?;
                 Ok((s, c))

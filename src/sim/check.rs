@@ -4,9 +4,9 @@
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use crate::config::TaskSpace;
 use crate::sim::pose::{vertical, Pose};
 use crate::sim::robot::{Joints, HOME};
+use crate::sim::settings::TaskSpace;
 use crate::sim::world::World;
 
 /// Heights of the reachability envelope above the table, m (the issue: 2 to 50 cm).
@@ -58,7 +58,7 @@ pub struct ReachReport {
 /// IK from home to every envelope corner and `n` random poses: converged, inside the joint
 /// limits (not on them), and no self-collision at the solution.
 pub fn reachability(world: &mut World, n: usize, seed: u64) -> ReachReport {
-    let ts = world.config().task_space.clone();
+    let ts = world.settings().task_space.clone();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut poses = corner_poses(&ts);
     poses.extend((0..n).map(|_| random_pose(&mut rng, &ts)));
@@ -105,7 +105,7 @@ pub struct AccuracyReport {
 /// Moves through the physics (straight lines, servos, settling) to `n` seeded random poses in
 /// turn and measures the final tcp error against each target.
 pub fn accuracy(world: &mut World, n: usize, seed: u64) -> AccuracyReport {
-    let ts = world.config().task_space.clone();
+    let ts = world.settings().task_space.clone();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     world.reset();
     let start = vertical(ts.center_x, ts.center_y, ts.start_height, 0.0);
@@ -152,7 +152,7 @@ pub fn line_tracking(world: &mut World, a: &Pose, b: &Pose) -> LineReport {
     world.reset();
     let _ = world.teleport(a);
     world.settle();
-    let mut mv = crate::sim::motion::LineMove::new(world.commanded_pose(), *b, &world.config().motion.clone());
+    let mut mv = crate::sim::motion::LineMove::new(world.commanded_pose(), *b, &world.settings().motion.clone());
     let dt = world.dt();
     let (pa, pb) = (a.translation.vector, b.translation.vector);
     let mut track = vec![world.tcp_pose().translation.vector];
@@ -162,7 +162,7 @@ pub fn line_tracking(world: &mut World, a: &Pose, b: &Pose) -> LineReport {
         track.push(world.tcp_pose().translation.vector);
     }
     let moving = track.len();
-    for _ in 0..world.config().sim.settle_steps {
+    for _ in 0..world.settings().sim.settle_steps {
         world.step();
         track.push(world.tcp_pose().translation.vector);
     }

@@ -8,9 +8,11 @@ pub mod motion;
 pub mod pose;
 pub mod robot;
 pub mod scene;
+pub mod settings;
 pub mod world;
 
 pub use camera::{Camera, Image};
 pub use motion::{LineMove, Twist};
 pub use pose::{vertical, Pose};
+pub use settings::WorldSettings;
 pub use world::World;

@@ -8,8 +8,8 @@
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::config::MotionConfig;
 use crate::sim::pose::Pose;
+use crate::sim::settings::MotionConfig;
 
 /// A straight-line move from a start pose to a target pose: position interpolated linearly,
 /// orientation by slerp, at constant speed, with short linear speed ramps (`blend_time`) at the

@@ -7,13 +7,13 @@ use std::sync::Arc;
 
 use mujoco_rs::prelude::*;
 
-use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::sim::ik::{self, IkOutcome};
 use crate::sim::motion::{LineMove, Twist};
 use crate::sim::pose::Pose;
 use crate::sim::robot::{ArmHandles, Joints, Kinematics, DOF, GRIPPER_OPEN, HOME, JOINT_SPEED};
 use crate::sim::scene;
+use crate::sim::settings::WorldSettings;
 
 /// What one commanded control step achieved.
 #[derive(Debug, Clone)]
@@ -32,7 +32,7 @@ pub struct World {
     /// The arm's names, looked up once.
     pub arm: ArmHandles,
     kin: Kinematics,
-    cfg: Config,
+    cfg: WorldSettings,
     substeps: usize,
     q_cmd: Joints,
     q_prev: Joints,
@@ -44,12 +44,12 @@ pub struct World {
 
 impl World {
     /// Loads a named scene.
-    pub fn load(name: &str, cfg: &Config) -> Result<World> {
+    pub fn load(name: &str, cfg: &WorldSettings) -> Result<World> {
         Self::from_file(&scene::path(name)?, cfg)
     }
 
     /// Loads an MJCF file (which must include `common/robot.xml`).
-    pub fn from_file(path: &std::path::Path, cfg: &Config) -> Result<World> {
+    pub fn from_file(path: &std::path::Path, cfg: &WorldSettings) -> Result<World> {
         let mut model = scene::load_file(path)?;
         if let Some(m) = Arc::get_mut(&mut model) {
             // SAFETY: the model is not shared yet; only the time step is written.
@@ -59,7 +59,7 @@ impl World {
     }
 
     /// A world over an already loaded model (whose time step must match `cfg.sim.timestep`).
-    pub fn new(model: Arc<MjModel>, cfg: &Config) -> Result<World> {
+    pub fn new(model: Arc<MjModel>, cfg: &WorldSettings) -> Result<World> {
         let substeps = cfg.sim.substeps()?;
         let ts = model.ffi().opt.timestep;
         if (ts - cfg.sim.timestep).abs() > 1e-9 {
@@ -104,8 +104,8 @@ impl World {
         &self.model
     }
 
-    /// The configuration the world was built with.
-    pub fn config(&self) -> &Config {
+    /// The settings the world was built with.
+    pub fn settings(&self) -> &WorldSettings {
         &self.cfg
     }
 

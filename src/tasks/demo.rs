@@ -28,10 +28,10 @@ use std::path::Path;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion, Vector3};
 use serde::Deserialize;
 
-use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::sim::pose::Pose;
 use crate::sim::robot::GRIPPER_OPEN;
+use crate::sim::settings::WorldSettings;
 use crate::sim::Twist;
 use crate::tasks::env::ObjectPose;
 
@@ -104,19 +104,19 @@ fn pose(field: &str, p: &PoseFile) -> std::result::Result<Pose, String> {
 
 impl Demo {
     /// Reads and validates a demo file; `task` (if given) must match the file's task.
-    pub fn load(path: &Path, task: Option<&str>, cfg: &Config) -> Result<Demo> {
+    pub fn load(path: &Path, task: Option<&str>, cfg: &WorldSettings) -> Result<Demo> {
         let text = std::fs::read_to_string(path).map_err(Error::io("reading demo file", path))?;
         Self::from_yaml_str(&text, &path.display().to_string(), task, cfg)
     }
 
     /// Parses and validates demo YAML; `source_name` names it in errors.
-    pub fn from_yaml_str(text: &str, source_name: &str, task: Option<&str>, cfg: &Config) -> Result<Demo> {
+    pub fn from_yaml_str(text: &str, source_name: &str, task: Option<&str>, cfg: &WorldSettings) -> Result<Demo> {
         let err = |message: String| Error::Demo { source_name: source_name.to_string(), message };
         let f: DemoFile = serde_yaml::from_str(text).map_err(|e| err(e.to_string()))?;
         Self::validate(f, task, cfg).map_err(err)
     }
 
-    fn validate(f: DemoFile, task: Option<&str>, cfg: &Config) -> std::result::Result<Demo, String> {
+    fn validate(f: DemoFile, task: Option<&str>, cfg: &WorldSettings) -> std::result::Result<Demo, String> {
         if f.format != FORMAT {
             return Err(format!("field `format` is '{}', expected '{FORMAT}'", f.format));
         }
@@ -285,7 +285,8 @@ mod tests {
     #[test]
     fn round_trip() {
         let d = sample();
-        let back = Demo::from_yaml_str(&d.to_yaml("test\n\nheader"), "t", Some("plug"), &Config::default()).unwrap();
+        let back =
+            Demo::from_yaml_str(&d.to_yaml("test\n\nheader"), "t", Some("plug"), &WorldSettings::default()).unwrap();
         assert_eq!(back.twists, d.twists);
         assert!(
             (back.bottleneck_in_robot.translation.vector - d.bottleneck_in_robot.translation.vector).norm() < 1e-15
@@ -294,7 +295,7 @@ mod tests {
     }
 
     fn err_of(text: &str) -> String {
-        Demo::from_yaml_str(text, "f.yaml", None, &Config::default()).unwrap_err().to_string()
+        Demo::from_yaml_str(text, "f.yaml", None, &WorldSettings::default()).unwrap_err().to_string()
     }
 
     #[test]
@@ -314,7 +315,7 @@ mod tests {
         assert!(err_of(&short).contains("length 7"), "{}", err_of(&short));
         let unknown = format!("{y}extra: 1\n");
         assert!(err_of(&unknown).contains("extra"), "{}", err_of(&unknown));
-        let e = Demo::from_yaml_str(&y, "f.yaml", Some("knife"), &Config::default()).unwrap_err().to_string();
+        let e = Demo::from_yaml_str(&y, "f.yaml", Some("knife"), &WorldSettings::default()).unwrap_err().to_string();
         assert!(e.contains("task"), "{e}");
     }
 }

@@ -20,9 +20,9 @@ use mujoco_rs::prelude::*;
 use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
-use crate::config::{Config, TaskSpace};
 use crate::error::{Error, Result};
 use crate::sim::pose::{from_mujoco, to_mujoco_quat, Pose};
+use crate::sim::settings::{TaskSpace, WorldSettings};
 use crate::sim::world::StepReport;
 use crate::sim::{scene, Twist, World};
 use crate::tasks::conditions::{Condition, Names, Verdict};
@@ -76,7 +76,7 @@ struct Loose {
 }
 
 /// Loads a task's scene with the configured time step (shareable between worlds).
-pub fn load_model(task: &dyn Task, cfg: &Config) -> Result<Arc<MjModel>> {
+pub fn load_model(task: &dyn Task, cfg: &WorldSettings) -> Result<Arc<MjModel>> {
     let mut model = scene::load_file(&scene::path(task.name())?)?;
     let m = Arc::get_mut(&mut model).ok_or_else(|| Error::Invalid("freshly loaded model is shared".into()))?;
     // SAFETY: the model is not shared yet; only the time step is written.
@@ -102,12 +102,12 @@ pub struct TaskEnv {
 
 impl TaskEnv {
     /// Loads the task's scene and resolves every name the task uses.
-    pub fn new(task: &'static dyn Task, cfg: &Config) -> Result<TaskEnv> {
+    pub fn new(task: &'static dyn Task, cfg: &WorldSettings) -> Result<TaskEnv> {
         Self::with_model(task, load_model(task, cfg)?, cfg)
     }
 
     /// A world over an already loaded scene of `task` (see [`load_model`]).
-    pub fn with_model(task: &'static dyn Task, model: Arc<MjModel>, cfg: &Config) -> Result<TaskEnv> {
+    pub fn with_model(task: &'static dyn Task, model: Arc<MjModel>, cfg: &WorldSettings) -> Result<TaskEnv> {
         let world = World::new(model.clone(), cfg)?;
         let m: &MjModel = &model;
         let names = Names::new(m, task.name());

@@ -17,9 +17,9 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
-use crate::config::{Config, TaskSpace};
 use crate::error::{Error, Result};
 use crate::sim::pose::Pose;
+use crate::sim::settings::{TaskSpace, WorldSettings};
 use crate::tasks::demo::Demo;
 use crate::tasks::env::{load_model, ObjectPose, TaskEnv};
 use crate::tasks::Task;
@@ -96,7 +96,7 @@ pub fn interact(env: &mut TaskEnv, demo: &Demo, opts: &EpisodeOptions) -> usize 
         env.step_twist(t);
     }
     steps += demo.twists.len();
-    let settle = (opts.settle_s * env.world.config().sim.control_hz).round() as usize;
+    let settle = (opts.settle_s * env.world.settings().sim.control_hz).round() as usize;
     env.hold(settle);
     steps + settle
 }
@@ -212,7 +212,7 @@ impl TaskReport {
 pub fn evaluate(
     task: &'static dyn Task,
     demo: &Demo,
-    cfg: &Config,
+    cfg: &WorldSettings,
     poses: &[ObjectPose],
     start: EpisodeStart,
     opts: &EpisodeOptions,

@@ -34,10 +34,10 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sha2::{Digest, Sha256};
 
-use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::sim::pose::{vertical, Pose};
 use crate::sim::scene;
+use crate::sim::settings::WorldSettings;
 use crate::sim::World;
 
 /// The reaching objects, one scene each (`scenes/NAME.xml`), in the order reports use.
@@ -316,7 +316,7 @@ impl ReachObject {
     }
 
     /// Loads a world over the object's scene; checks that the object body is usable.
-    pub fn load(&self, cfg: &Config) -> Result<World> {
+    pub fn load(&self, cfg: &WorldSettings) -> Result<World> {
         let world = World::from_file(&self.scene, cfg)?;
         ObjectHandle::new(world.model())?;
         Ok(world)
@@ -324,7 +324,7 @@ impl ReachObject {
 }
 
 /// Loads a registered reaching object's world: `ReachObject::named(name)?.load(cfg)`.
-pub fn load(name: &str, cfg: &Config) -> Result<World> {
+pub fn load(name: &str, cfg: &WorldSettings) -> Result<World> {
     ReachObject::named(name)?.load(cfg)
 }
 

@@ -127,7 +127,7 @@ pub fn bottleneck_of(first: &Pose) -> (Pose, nalgebra::UnitQuaternion<f64>) {
 /// Runs the script at the training pose and records the demo. Returns it with the verdict of
 /// the task's success check on the settled final state.
 pub fn record(env: &mut TaskEnv, script: &Script, opts: &EpisodeOptions) -> Result<(Demo, Verdict)> {
-    let cfg = env.world.config().clone();
+    let cfg = env.world.settings().clone();
     let dt = cfg.sim.dt();
     let object = ObjectPose::training(&cfg.task_space);
     env.place_object(&object);

@@ -6,10 +6,10 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::config::Config;
 use crate::error::Result;
 use crate::hash::sha256_hex;
 use crate::sim::pose::Pose;
+use crate::sim::settings::WorldSettings;
 use crate::sim::World;
 use crate::tasks::demo::Demo;
 use crate::tasks::env::TaskEnv;
@@ -43,7 +43,7 @@ pub trait Setup: Sync {
     /// Name used for cache directories and messages.
     fn name(&self) -> String;
     /// A fresh scene with the object at its training pose.
-    fn new_scene(&self, cfg: &Config) -> Result<Box<dyn Scene>>;
+    fn new_scene(&self, cfg: &WorldSettings) -> Result<Box<dyn Scene>>;
     /// The bottleneck T_RB at the training pose (vertical).
     fn bottleneck(&self) -> Pose;
     /// A fingerprint of every file that changes the scene's images or physics (the scene, its
@@ -88,7 +88,7 @@ pub struct ReachSetup {
 
 impl ReachSetup {
     /// Loads the object once to place its artificial bottleneck (seeded by `bottleneck_seed`).
-    pub fn new(obj: ReachObject, cfg: &Config, bottleneck_seed: u64) -> Result<ReachSetup> {
+    pub fn new(obj: ReachObject, cfg: &WorldSettings, bottleneck_seed: u64) -> Result<ReachSetup> {
         let world = obj.load(cfg)?;
         let bottleneck = reach::bottleneck_in_world(&world, bottleneck_seed)?;
         let fingerprint = scene_fingerprint(obj.scene(), obj.source());
@@ -101,7 +101,7 @@ impl ReachSetup {
     }
 
     /// A fresh world of the object at its training pose.
-    pub fn new_world(&self, cfg: &Config) -> Result<World> {
+    pub fn new_world(&self, cfg: &WorldSettings) -> Result<World> {
         self.obj.load(cfg)
     }
 }
@@ -110,7 +110,7 @@ impl Setup for ReachSetup {
     fn name(&self) -> String {
         self.obj.name().to_string()
     }
-    fn new_scene(&self, cfg: &Config) -> Result<Box<dyn Scene>> {
+    fn new_scene(&self, cfg: &WorldSettings) -> Result<Box<dyn Scene>> {
         Ok(Box::new(self.obj.load(cfg)?))
     }
     fn bottleneck(&self) -> Pose {
@@ -158,7 +158,7 @@ impl TaskSetup {
     }
 
     /// A fresh task environment.
-    pub fn env(&self, cfg: &Config) -> Result<TaskEnv> {
+    pub fn env(&self, cfg: &WorldSettings) -> Result<TaskEnv> {
         TaskEnv::new(self.task, cfg)
     }
 }
@@ -167,7 +167,7 @@ impl Setup for TaskSetup {
     fn name(&self) -> String {
         self.task.name().to_string()
     }
-    fn new_scene(&self, cfg: &Config) -> Result<Box<dyn Scene>> {
+    fn new_scene(&self, cfg: &WorldSettings) -> Result<Box<dyn Scene>> {
         Ok(Box::new(TaskScene { env: self.env(cfg)?, demo: self.demo.clone() }))
     }
     fn bottleneck(&self) -> Pose {
