@@ -92,16 +92,9 @@ fn open_cache(dir: PathBuf, merge: bool, shard: Option<Shard>) -> anyhow::Result
     Ok(Cache::new(dir).with_policy(policy).with_notify(Box::new(|m| eprintln!("{m}"))))
 }
 
-/// The provenance of a finished run.
-fn provenance(
-    cfg: &Config,
-    seed: u64,
-    seeds: &[u64],
-    stages: &[(String, f64)],
-    t0: Instant,
-    cache: &Cache,
-) -> Provenance {
-    let mut p = Provenance::new(cfg, seed, seeds);
+/// The provenance of a finished run; `p` was taken when it started (the source's commit then: a
+/// long run in a checkout that moves on still names the code it ran).
+fn provenance(mut p: Provenance, stages: &[(String, f64)], t0: Instant, cache: &Cache) -> Provenance {
     p.stages = stages.to_vec();
     p.wall_time_s = t0.elapsed().as_secs_f64();
     (p.units_reused, p.units_built) = cache.counts();
@@ -121,6 +114,7 @@ fn shard_done(shard: Shard, cache: &Cache, bench: &str) {
 pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let cache = open_cache(a.common.apply(&mut cfg)?, merge, a.shard)?;
+    let started = Provenance::new(&cfg, a.common.seed, &a.common.seeds()?.0);
     let poses = if a.common.quick { a.poses.min(2) } else { a.poses };
     let objects = match (&a.objects, a.object_files.is_empty()) {
         (Some(o), _) => o.clone(),
@@ -146,7 +140,7 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Resul
         shard_done(a.shard.unwrap_or(Shard { index: 1, count: 1 }), &cache, "reaching");
         return Ok(());
     };
-    let prov = provenance(&cfg, run.seed, &run.seeds, &run.stages, t0, &cache);
+    let prov = provenance(started, &run.stages, t0, &cache);
     let r = crate::report::reaching::report(&run, prov)?;
     crate::report::reaching::write(&r, &a.out)?;
     println!("{:24} {:>9} {:>9} {:>9} {:>9}", "method", "pos mm", "ori °", "paper mm", "paper °");
@@ -208,6 +202,7 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
     use crate::bench::imitation::{self, ImitationOptions};
     let t0 = Instant::now();
     let cache = open_cache(a.common.apply(&mut cfg)?, merge, a.shard)?;
+    let started = Provenance::new(&cfg, a.common.seed, &a.common.seeds()?.0);
     let poses = if a.common.quick { a.poses.min(3) } else { a.poses };
     let opts = ImitationOptions {
         tasks: a.tasks.clone().unwrap_or_else(crate::tasks::names),
@@ -225,7 +220,7 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
         shard_done(a.shard.unwrap_or(Shard { index: 1, count: 1 }), &cache, "imitation");
         return Ok(());
     };
-    let prov = provenance(&cfg, run.seed, &run.seeds, &run.stages, t0, &cache);
+    let prov = provenance(started, &run.stages, t0, &cache);
     let r = crate::report::imitation::report(&run, prov)?;
     crate::report::imitation::write(&r, &a.out)?;
     print!("{:30}", "method");
