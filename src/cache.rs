@@ -142,23 +142,9 @@ pub fn default_dir() -> PathBuf {
     }
 }
 
-/// Checks that `dir` can be created and written, with an error that names it and the fix.
+/// Checks that the cache directory `dir` can be created and written, naming it and the fix.
 pub fn ensure_writable(dir: &Path) -> Result<()> {
-    std::fs::create_dir_all(dir).map_err(|e| {
-        Error::Invalid(format!(
-            "cache directory {} cannot be created ({e}); pass another with --cache DIR",
-            dir.display()
-        ))
-    })?;
-    let probe = dir.join(format!(".write-test-{}", std::process::id()));
-    std::fs::write(&probe, b"ok").map_err(|e| {
-        Error::Invalid(format!(
-            "cache directory {} is not writable ({e}); pass another with --cache DIR",
-            dir.display()
-        ))
-    })?;
-    let _ = std::fs::remove_file(probe);
-    Ok(())
+    crate::files::ensure_writable_dir(dir, "--cache")
 }
 
 fn set_mode(path: &Path, mode: u32) -> Result<()> {

@@ -75,40 +75,16 @@ impl Config {
         serde_yaml::to_string(self).unwrap_or_else(|e| format!("# cannot serialise: {e}\n"))
     }
 
-    /// Checks values that parse but make no sense.
+    /// Checks every value (finite and in range) and that the sections agree with each other
+    /// (the wrist image is the networks' input).
     pub fn validate(&self) -> std::result::Result<(), String> {
-        let pos = |name: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(format!("{name} must be > 0 (got {v})"))
-            }
-        };
-        pos("sim.control_hz", self.sim.control_hz)?;
-        pos("sim.timestep", self.sim.timestep)?;
-        self.sim.substeps().map_err(|e| e.to_string())?;
-        pos("motion.linear_speed", self.motion.linear_speed)?;
-        pos("motion.angular_speed", self.motion.angular_speed)?;
-        pos("motion.joint_speed_scale", self.motion.joint_speed_scale)?;
-        if !(self.motion.blend_time >= 0.0 && self.motion.blend_time.is_finite()) {
-            return Err(format!("motion.blend_time must be >= 0 (got {})", self.motion.blend_time));
-        }
-        pos("task_space.size", self.task_space.size)?;
-        pos("task_space.start_height", self.task_space.start_height)?;
-        if self.camera.wrist_size == 0 || self.camera.wrist_size > 640 {
-            return Err(format!("camera.wrist_size must be in 1..=640 (got {})", self.camera.wrist_size));
-        }
-        if self.camera.scene_width == 0
-            || self.camera.scene_width > 640
-            || self.camera.scene_height == 0
-            || self.camera.scene_height > 480
-        {
-            return Err("camera.scene_width/scene_height must be within 640×480 (the scenes' offscreen buffer)".into());
-        }
+        self.sim.validate()?;
+        self.motion.validate()?;
         self.ik.validate()?;
+        self.camera.validate(crate::learn::net::IMAGE_SIZE)?;
+        self.task_space.validate()?;
         self.collect.validate()?;
-        self.train.validate()?;
-        Ok(())
+        self.train.validate()
     }
 }
 

@@ -73,16 +73,16 @@ pub enum Error {
     /// A motion could not be executed (IK failed, joint limits, ...).
     #[error("motion failed: {0}")]
     Motion(String),
-    /// A file operation failed.
-    #[error("{op} {}: {source}", path.display())]
+    /// A file operation failed (the OS error is part of the message, not a separate cause, so
+    /// it is printed once).
+    #[error("{op} {}: {error}", path.display())]
     Io {
         /// What was being done ("reading", "writing", ...).
         op: &'static str,
         /// The file.
         path: PathBuf,
         /// The OS error.
-        #[source]
-        source: std::io::Error,
+        error: std::io::Error,
     },
     /// A tensor operation failed in candle.
     #[error("candle: {0}")]
@@ -93,6 +93,6 @@ impl Error {
     /// Wraps an I/O error with the operation and file it concerns.
     pub fn io(op: &'static str, path: impl Into<PathBuf>) -> impl FnOnce(std::io::Error) -> Error {
         let path = path.into();
-        move |source| Error::Io { op, path, source }
+        move |error| Error::Io { op, path, error }
     }
 }

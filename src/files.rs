@@ -56,3 +56,17 @@ pub fn write_dir_atomic(dir: &Path, fill: impl FnOnce(&Path) -> Result<()>) -> R
     }
     commit(&tmp, dir)
 }
+
+/// Checks, before any work, that `dir` can be created and written (a probe file is written and
+/// removed); the error names the directory, the option it came from (`--out`, `--cache`) and the
+/// fix.
+pub fn ensure_writable_dir(dir: &Path, option: &str) -> Result<()> {
+    let fail = |what: &str, e: std::io::Error| {
+        Error::Invalid(format!("{option} {}: {what} ({e}); pass another directory with {option} DIR", dir.display()))
+    };
+    std::fs::create_dir_all(dir).map_err(|e| fail("cannot be created", e))?;
+    let probe = dir.join(format!(".write-test-{}", std::process::id()));
+    std::fs::write(&probe, b"ok").map_err(|e| fail("is not writable", e))?;
+    let _ = std::fs::remove_file(probe);
+    Ok(())
+}

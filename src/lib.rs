@@ -12,7 +12,8 @@
 //! - [`report`]: the result files (one writer for both tables), the paper's numbers, the figure.
 //! - [`config`]: typed configuration with defaults, read from YAML.
 //! - [`cache`]: the one verified, locked cache of work units.
-//! - [`files`]: atomic writes of everything the harness produces; [`hash`]: keys and sub-seeds.
+//! - [`files`]: atomic writes of everything the harness produces; [`hash`]: keys and sub-seeds;
+//!   [`validate`]: range checks of configuration values.
 //! - [`cli`]: the `c2f` command line.
 
 pub mod bench;
@@ -27,5 +28,6 @@ pub mod learn;
 pub mod report;
 pub mod sim;
 pub mod tasks;
+pub mod validate;
 
 pub use error::{Error, Result};

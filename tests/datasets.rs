@@ -149,5 +149,6 @@ fn unwritable_cache_dir_is_a_clear_error() {
     std::fs::write(&file, b"x").unwrap();
     let cache = Cache::new(file.join("sub"));
     let e = dataset(&cache, Code::built(), &Marker, &small_cfg(1), Kind::E, 1, &|_| {}).unwrap_err();
-    assert!(e.to_string().contains("cache directory") && e.to_string().contains("--cache"), "{e}");
+    let e = e.to_string();
+    assert!(e.contains("not-a-dir/sub") && e.contains("cannot be created") && e.contains("--cache DIR"), "{e}");
 }

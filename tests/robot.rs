@@ -138,7 +138,7 @@ fn malformed_mjcf_reports_mujocos_message_and_the_path() {
     let dir = tempfile::tempdir().unwrap();
     let bad = dir.path().join("broken.xml");
     std::fs::write(&bad, "<mujoco><worldbody><body name='a'><geom type='sphere'/></body></worldbody>").unwrap();
-    let e = c2f::sim::scene::load_file(&bad).err().expect("must fail");
+    let e = c2f::sim::scene::load_file(&bad).expect_err("must fail");
     let s = e.to_string();
     assert!(s.contains("broken.xml") && s.to_lowercase().contains("xml"), "{s}");
     let out = Command::new(env!("CARGO_BIN_EXE_c2f"))

@@ -36,7 +36,7 @@ use crate::sim::pose::{reach_error, vertical, xyz_yaw, yaw_of};
 use crate::sim::{Camera, Image, World};
 use crate::tasks::demo::Demo;
 use crate::tasks::env::{ObjectPose, TaskEnv};
-use crate::tasks::episode::{finish_episode, sample_object_poses, EpisodeOptions};
+use crate::tasks::episode::{check_demo, finish_episode, sample_object_poses, EpisodeOptions};
 use crate::tasks::setup::TaskSetup;
 
 /// The methods of Table II, plus the Oracle row.
@@ -197,7 +197,8 @@ fn val_mm_deg(t: &Trained) -> [f64; 3] {
     [t.info.val.rms_x * 1e3, t.info.val.rms_y * 1e3, t.info.val.rms_yaw.to_degrees()]
 }
 
-/// Checks the selection and loads every task's demo before any work starts.
+/// Checks the selection and loads and checks every task's demo (against its scene, the arm's
+/// speed limits) before any work starts.
 fn prepare(cfg: &Config, opts: &ImitationOptions) -> Result<Vec<TaskSetup>> {
     if opts.poses == 0 {
         return Err(Error::Invalid("--poses must be at least 1".into()));
@@ -213,6 +214,7 @@ fn prepare(cfg: &Config, opts: &ImitationOptions) -> Result<Vec<TaskSetup>> {
         }
         let demo_path = opts.demos.join(format!("{name}.yaml"));
         let demo = Demo::load(&demo_path, Some(name), &cfg.world())?;
+        check_demo(&mut TaskEnv::new(task, &cfg.world())?, &demo)?;
         setups.push(TaskSetup::new(task, demo, &demo_path));
     }
     Ok(setups)

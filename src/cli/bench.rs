@@ -49,8 +49,56 @@ fn style() -> ProgressStyle {
         .progress_chars("=> ")
 }
 
-/// Runs `f` with progress bars: a stage line and one bar for trajectories, epochs or episodes.
+/// Plain progress lines for logs (Slurm, CI, `nohup`): one per stage and one each time the
+/// stage's work passes another tenth, with done/total, elapsed time and ETA.
+struct Lines {
+    t0: Instant,
+    state: std::sync::Mutex<(String, Instant, usize)>,
+}
+
+impl Lines {
+    fn new() -> Lines {
+        Lines { t0: Instant::now(), state: std::sync::Mutex::new((String::new(), Instant::now(), usize::MAX)) }
+    }
+
+    fn stage(&self, s: &str) {
+        if let Ok(mut st) = self.state.lock() {
+            *st = (s.to_string(), Instant::now(), usize::MAX);
+        }
+        eprintln!("[{:>6.0} s] {s}", self.t0.elapsed().as_secs_f64());
+    }
+
+    fn work(&self, what: &str, done: usize, total: usize) {
+        let Ok(mut st) = self.state.lock() else { return };
+        let tenth = (done * 10).checked_div(total).unwrap_or(10);
+        if tenth == st.2 {
+            return;
+        }
+        st.2 = tenth;
+        let el = st.1.elapsed().as_secs_f64();
+        let eta = if done > 0 { el * (total.saturating_sub(done)) as f64 / done as f64 } else { f64::NAN };
+        eprintln!(
+            "[{:>6.0} s] {}: {what} {done}/{total} ({}%), {el:.0} s so far, eta {eta:.0} s",
+            self.t0.elapsed().as_secs_f64(),
+            st.0,
+            100 * done / total.max(1)
+        );
+    }
+}
+
+/// Runs `f` with progress: bars on a terminal, plain lines ([`Lines`]) otherwise.
 fn with_bars<R>(trajectories: u64, f: impl FnOnce(&Hooks) -> R) -> R {
+    use std::io::IsTerminal;
+    if !std::io::stderr().is_terminal() {
+        let lines = Lines::new();
+        let hooks = Hooks {
+            stage: &|s: &str| lines.stage(s),
+            episode: &|d, n| lines.work("episodes", d, n),
+            collect: &|k| lines.work("trajectories", k, trajectories as usize),
+            epoch: &|e, m, _, _| lines.work("epochs", e, m),
+        };
+        return f(&hooks);
+    }
     let mp = MultiProgress::new();
     let stage = mp.add(ProgressBar::new_spinner());
     let work = mp.add(ProgressBar::new(0));
@@ -83,10 +131,18 @@ fn with_bars<R>(trajectories: u64, f: impl FnOnce(&Hooks) -> R) -> R {
     r
 }
 
-/// The run's cache: building what it lacks, or (`merge`) requiring every unit.
-fn open_cache(dir: PathBuf, merge: bool, shard: Option<Shard>) -> anyhow::Result<Cache> {
+/// The run's cache: building what it lacks, or (`merge`) requiring every unit. Checks, before
+/// any work, that the cache (when it may be written) and `out` (when tables will be written) are
+/// writable directories.
+fn open_cache(dir: PathBuf, out: &std::path::Path, merge: bool, shard: Option<Shard>) -> anyhow::Result<Cache> {
     if merge && shard.is_some() {
         anyhow::bail!("`merge` writes the tables from every shard's units; drop --shard");
+    }
+    if shard.is_none() {
+        crate::files::ensure_writable_dir(out, "--out")?;
+    }
+    if !merge {
+        crate::cache::ensure_writable(&dir)?;
     }
     let policy = if merge { Policy::Require } else { Policy::Build };
     Ok(Cache::new(dir).with_policy(policy).with_notify(Box::new(|m| eprintln!("{m}"))))
@@ -113,8 +169,9 @@ fn shard_done(shard: Shard, cache: &Cache, bench: &str) {
 /// `c2f bench reaching` (`merge`: from a cache the shards filled).
 pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Result<()> {
     let t0 = Instant::now();
-    let cache = open_cache(a.common.apply(&mut cfg)?, merge, a.shard)?;
-    let started = Provenance::new(&cfg, a.common.seed, &a.common.seeds()?.0);
+    let cache = open_cache(a.common.apply(&mut cfg)?, &a.out, merge, a.shard)?;
+    let mut started = Provenance::new(&cfg, a.common.seed, &a.common.seeds()?.0);
+    started.smoke = a.common.quick;
     let poses = if a.common.quick { a.poses.min(2) } else { a.poses };
     let objects = match (&a.objects, a.object_files.is_empty()) {
         (Some(o), _) => o.clone(),
@@ -156,7 +213,7 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Resul
         );
     }
     for f in &r.findings {
-        println!("{}: {} — {}", if f.holds { "holds" } else { "does not hold" }, f.claim, f.evidence);
+        println!("{}: {} — {}", r.provenance.verdict(f), f.claim, f.evidence);
     }
     let st: Vec<String> = r.provenance.stages.iter().map(|(s, t)| format!("{s} {t:.1} s")).collect();
     println!(
@@ -201,8 +258,9 @@ pub struct ImitationArgs {
 pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Result<()> {
     use crate::bench::imitation::{self, ImitationOptions};
     let t0 = Instant::now();
-    let cache = open_cache(a.common.apply(&mut cfg)?, merge, a.shard)?;
-    let started = Provenance::new(&cfg, a.common.seed, &a.common.seeds()?.0);
+    let cache = open_cache(a.common.apply(&mut cfg)?, &a.out, merge, a.shard)?;
+    let mut started = Provenance::new(&cfg, a.common.seed, &a.common.seeds()?.0);
+    started.smoke = a.common.quick;
     let poses = if a.common.quick { a.poses.min(3) } else { a.poses };
     let opts = ImitationOptions {
         tasks: a.tasks.clone().unwrap_or_else(crate::tasks::names),
@@ -236,7 +294,7 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
         println!(" {:>6.1}", m.average);
     }
     for f in &r.findings {
-        println!("{}: {} — {}", if f.holds { "holds" } else { "does not hold" }, f.claim, f.evidence);
+        println!("{}: {} — {}", r.provenance.verdict(f), f.claim, f.evidence);
     }
     let st: Vec<String> = r.provenance.stages.iter().map(|(s, t)| format!("{s} {t:.1} s")).collect();
     println!(

@@ -26,6 +26,9 @@ pub fn render(cfg: &Config, scene: &str, out: &Path) -> anyhow::Result<()> {
 }
 
 pub fn check(cfg: &Config, poses: usize, seed: u64) -> anyhow::Result<()> {
+    if poses == 0 {
+        bail!("--poses must be at least 1: with no poses there is nothing to check");
+    }
     let mut world = World::load("arm", &cfg.world())?;
     let t0 = Instant::now();
     let reach = check::reachability(&mut world, poses.max(1) * 10, seed);

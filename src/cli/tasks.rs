@@ -118,11 +118,19 @@ pub struct OracleArgs {
 
 /// `c2f oracle`: the first axiom in simulation.
 pub fn oracle(cfg: &Config, a: &OracleArgs) -> anyhow::Result<()> {
+    if a.poses == 0 {
+        bail!("--poses must be at least 1: with no poses there is nothing to test");
+    }
     let dir = a.demos.clone().unwrap_or_else(default_demo_dir);
     let need = a.min_success.unwrap_or(a.poses.saturating_sub(a.poses.div_ceil(20)));
     let mut below = Vec::new();
-    for task in tasks::parse_list(&a.tasks)? {
-        let demo = load_demo(task, &dir, cfg).with_context(|| format!("task {}", task.name()))?;
+    // Every demo is read and checked before the first episode runs.
+    let selected = tasks::parse_list(&a.tasks)?;
+    let demos: Vec<_> = selected
+        .iter()
+        .map(|t| load_demo(*t, &dir, cfg).with_context(|| format!("task {}", t.name())))
+        .collect::<anyhow::Result<_>>()?;
+    for (task, demo) in selected.into_iter().zip(demos) {
         let poses = episode::sample_object_poses(task, &cfg.task_space, a.poses, a.seed)?;
         let rep =
             episode::evaluate(task, &demo, &cfg.world(), &poses, EpisodeStart::Oracle, &EpisodeOptions::default())?;
@@ -192,6 +200,10 @@ const SWEEP_MM: [f64; 4] = [1.0, 2.0, 5.0, 10.0];
 /// results) and, per task, a wrist image at the bottleneck and close-ups at the bottleneck and
 /// after the oracle episode.
 pub fn report(cfg: &Config, out: &Path, poses: usize, seed: u64) -> anyhow::Result<()> {
+    if poses == 0 {
+        bail!("--poses must be at least 1: with no poses there is nothing to report");
+    }
+    crate::files::ensure_writable_dir(out, "--out")?;
     let t0 = Instant::now();
     let img_dir = out.join("tasks");
     std::fs::create_dir_all(&img_dir).with_context(|| format!("creating {}", img_dir.display()))?;

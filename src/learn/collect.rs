@@ -83,26 +83,16 @@ pub struct CollectSettings {
 impl CollectConfig {
     /// Checks the values.
     pub fn validate(&self) -> std::result::Result<(), String> {
-        if self.trajectories_d == 0 || self.trajectories_e == 0 {
-            return Err(format!(
-                "collect.trajectories_d and collect.trajectories_e must be >= 1 (got {} and {})",
-                self.trajectories_d, self.trajectories_e
-            ));
-        }
-        for (k, v) in [
-            ("collect.d_start_yaw_deg", self.d_start_yaw_deg),
-            ("collect.d_target_pos", self.d_target_pos),
-            ("collect.d_target_yaw_deg", self.d_target_yaw_deg),
-            ("collect.e_start_pos", self.e_start_pos),
-            ("collect.e_start_yaw_deg", self.e_start_yaw_deg),
-            ("collect.e_target_pos", self.e_target_pos),
-            ("collect.e_target_yaw_deg", self.e_target_yaw_deg),
-        ] {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(format!("{k} must be a finite number >= 0 (got {v})"));
-            }
-        }
-        Ok(())
+        use crate::validate::{int, non_negative};
+        int("collect.trajectories_d", self.trajectories_d, 1, 100_000)?;
+        int("collect.trajectories_e", self.trajectories_e, 1, 100_000)?;
+        non_negative("collect.d_start_yaw_deg", self.d_start_yaw_deg, 90.0)?;
+        non_negative("collect.d_target_pos", self.d_target_pos, 0.2)?;
+        non_negative("collect.d_target_yaw_deg", self.d_target_yaw_deg, 90.0)?;
+        non_negative("collect.e_start_pos", self.e_start_pos, 0.2)?;
+        non_negative("collect.e_start_yaw_deg", self.e_start_yaw_deg, 90.0)?;
+        non_negative("collect.e_target_pos", self.e_target_pos, 0.2)?;
+        non_negative("collect.e_target_yaw_deg", self.e_target_yaw_deg, 90.0)
     }
 }
 

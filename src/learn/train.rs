@@ -66,19 +66,40 @@ impl Default for TrainConfig {
 }
 
 impl TrainConfig {
-    /// Checks the values.
+    /// Checks every value, the network's and the Predicted-σ network's too.
     pub fn validate(&self) -> std::result::Result<(), String> {
-        if self.batch_size == 0 || self.max_epochs == 0 {
-            return Err("train.batch_size and train.max_epochs must be >= 1".into());
+        use crate::validate::{float, int, non_negative, positive};
+        let n = &self.net;
+        for (i, &c) in n.channels.iter().enumerate() {
+            int(&format!("train.net.channels[{i}]"), c, 1, 1024)?;
         }
-        if !(self.val_fraction > 0.0 && self.val_fraction < 1.0) {
-            return Err(format!("train.val_fraction must be in (0, 1) (got {})", self.val_fraction));
+        for (i, &h) in n.hidden.iter().enumerate() {
+            int(&format!("train.net.hidden[{i}]"), h, 1, 16_384)?;
         }
-        if !(self.adam.lr > 0.0 && self.adam.lr.is_finite()) {
-            return Err(format!("train.adam.lr must be > 0 (got {})", self.adam.lr));
+        float("train.net.dropout", n.dropout as f64, 0.0, 1.0, false, true)?;
+        positive("train.net.pos_scale", n.pos_scale as f64, 10.0)?;
+        non_negative("train.net.w_translation", n.w_translation as f64, 1e3)?;
+        non_negative("train.net.w_rotation", n.w_rotation as f64, 1e3)?;
+        if n.w_translation == 0.0 && n.w_rotation == 0.0 {
+            return Err("train.net.w_translation and train.net.w_rotation are both 0: nothing would be learned".into());
         }
-        if !(0.0..1.0).contains(&self.net.dropout) {
-            return Err(format!("train.net.dropout must be in [0, 1) (got {})", self.net.dropout));
+        let a = &self.adam;
+        positive("train.adam.lr", a.lr, 1.0)?;
+        float("train.adam.beta1", a.beta1, 0.0, 1.0, false, true)?;
+        float("train.adam.beta2", a.beta2, 0.0, 1.0, false, true)?;
+        positive("train.adam.eps", a.eps, 1.0)?;
+        int("train.batch_size", self.batch_size, 1, 4096)?;
+        int("train.max_epochs", self.max_epochs, 1, 100_000)?;
+        int("train.patience", self.patience, 1, 100_000)?;
+        int("train.lr_patience", self.lr_patience, 0, 100_000)?;
+        float("train.val_fraction", self.val_fraction, 0.0, 1.0, true, true)?;
+        non_negative("train.jitter", self.jitter as f64, 1.0)?;
+        let p = &self.predicted;
+        int("train.predicted.hidden", p.hidden, 1, 4096)?;
+        int("train.predicted.epochs", p.epochs, 1, 1_000_000)?;
+        positive("train.predicted.lr", p.lr, 1.0)?;
+        for (i, &f) in p.floor.iter().enumerate() {
+            positive(&format!("train.predicted.floor[{i}]"), f, 1.0)?;
         }
         Ok(())
     }

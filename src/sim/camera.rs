@@ -40,7 +40,7 @@ impl Image {
         buf.write_to(&mut png, image::ImageFormat::Png).map_err(|e| Error::Io {
             op: "encoding",
             path: path.to_path_buf(),
-            source: std::io::Error::other(e),
+            error: std::io::Error::other(e),
         })?;
         crate::files::write_atomic(path, png.get_ref())
     }

@@ -35,19 +35,13 @@ impl Default for IkOptions {
 impl IkOptions {
     /// Checks the values.
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.damping >= 0.0 && self.damping.is_finite()) {
-            return Err(format!("ik.damping must be >= 0 (got {})", self.damping));
-        }
-        if self.max_iters == 0 {
-            return Err("ik.max_iters must be >= 1".into());
-        }
-        if !(self.pos_tol > 0.0 && self.rot_tol > 0.0 && self.max_step > 0.0) {
-            return Err("ik.pos_tol, ik.rot_tol and ik.max_step must be > 0".into());
-        }
-        if !(0.0..=1.0).contains(&self.posture_gain) {
-            return Err(format!("ik.posture_gain must be in [0, 1] (got {})", self.posture_gain));
-        }
-        Ok(())
+        use crate::validate::{float, int, non_negative, positive};
+        non_negative("ik.damping", self.damping, 1.0)?;
+        int("ik.max_iters", self.max_iters, 1, 100_000)?;
+        positive("ik.pos_tol", self.pos_tol, 0.01)?;
+        positive("ik.rot_tol", self.rot_tol, 0.1)?;
+        float("ik.posture_gain", self.posture_gain, 0.0, 1.0, false, false)?;
+        positive("ik.max_step", self.max_step, std::f64::consts::PI)
     }
 }
 

@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::sim::ik::IkOptions;
+use crate::validate::{float, int, non_negative, positive};
 
 /// What a world, and everything that runs in one, needs to know: physics timing, motion caps,
 /// IK, and the task space the objects are placed in.
@@ -120,5 +121,51 @@ pub struct TaskSpace {
 impl Default for TaskSpace {
     fn default() -> Self {
         TaskSpace { center_x: 0.6, center_y: 0.0, size: 0.4, start_height: 0.5 }
+    }
+}
+
+impl SimConfig {
+    /// Checks every value (the ratio of the two rates must be whole: [`SimConfig::substeps`]).
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        positive("sim.control_hz", self.control_hz, 1000.0)?;
+        positive("sim.timestep", self.timestep, 0.1)?;
+        self.substeps().map_err(|e| e.to_string())?;
+        int("sim.settle_steps", self.settle_steps, 0, 100_000)?;
+        positive("sim.settle_qvel", self.settle_qvel, 10.0)
+    }
+}
+
+impl MotionConfig {
+    /// Checks every value.
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        positive("motion.linear_speed", self.linear_speed, 2.0)?;
+        positive("motion.angular_speed", self.angular_speed, 10.0)?;
+        positive("motion.joint_speed_scale", self.joint_speed_scale, 1.0)?;
+        non_negative("motion.blend_time", self.blend_time, 10.0)
+    }
+}
+
+impl CameraConfig {
+    /// Checks every value; `net_input` is the side of the images the networks take.
+    pub fn validate(&self, net_input: usize) -> std::result::Result<(), String> {
+        if self.wrist_size != net_input {
+            return Err(format!(
+                "camera.wrist_size is {} but the networks f and g take {net_input}×{net_input} images; set \
+                 camera.wrist_size: {net_input}",
+                self.wrist_size
+            ));
+        }
+        int("camera.scene_width", self.scene_width, 16, 640)?;
+        int("camera.scene_height", self.scene_height, 16, 480)
+    }
+}
+
+impl TaskSpace {
+    /// Checks every value (the task space must lie in front of the arm, on the table).
+    pub fn validate(&self) -> std::result::Result<(), String> {
+        float("task_space.center_x", self.center_x, 0.3, 0.9, false, false)?;
+        float("task_space.center_y", self.center_y, -0.5, 0.5, false, false)?;
+        positive("task_space.size", self.size, 0.6)?;
+        float("task_space.start_height", self.start_height, 0.05, 0.8, false, false)
     }
 }

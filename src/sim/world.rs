@@ -22,6 +22,9 @@ pub struct StepReport {
     pub ik: IkOutcome,
     /// Some joint's speed limit cut the step short.
     pub speed_limited: bool,
+    /// The largest joint speed the step asked for, as a multiple of that joint's limit (≤ 1:
+    /// within the limits).
+    pub speed_demand: f64,
 }
 
 /// A MuJoCo model and state with the arm's controller.
@@ -215,7 +218,7 @@ impl World {
         self.q_cmd += dq;
         self.pose_cmd = *target;
         self.step();
-        StepReport { ik: out, speed_limited }
+        StepReport { ik: out, speed_limited, speed_demand: 1.0 / scale }
     }
 
     /// Follows one twist (tcp frame) for one control step from the commanded pose.

@@ -102,6 +102,12 @@ fn pose(field: &str, p: &PoseFile) -> std::result::Result<Pose, String> {
     Ok(Isometry3::from_parts(Translation3::from(Vector3::from(p.position)), r))
 }
 
+/// The fastest tcp speed a demo row may ask for, m/s (Sawyer's joint speed limits allow about
+/// this much at full reach; the hammer's strike, the fastest demo, is 0.6 m/s).
+pub const MAX_TCP_SPEED: f64 = 1.5;
+/// The fastest tcp rotation a demo row may ask for, rad/s.
+pub const MAX_TCP_RATE: f64 = 6.0;
+
 impl Demo {
     /// Reads and validates a demo file; `task` (if given) must match the file's task.
     pub fn load(path: &Path, task: Option<&str>, cfg: &WorldSettings) -> Result<Demo> {
@@ -174,6 +180,16 @@ impl Demo {
                 return Err(format!(
                     "field `twists[{k}]` gripper {} m is outside 0 … {GRIPPER_OPEN} m (finger opening per side)",
                     row[6]
+                ));
+            }
+            let (v, w) = (
+                row[..3].iter().map(|x| x * x).sum::<f64>().sqrt(),
+                row[3..6].iter().map(|x| x * x).sum::<f64>().sqrt(),
+            );
+            if v > MAX_TCP_SPEED || w > MAX_TCP_RATE {
+                return Err(format!(
+                    "field `twists[{k}]` asks for {v:.2} m/s and {w:.2} rad/s at the tcp, beyond what the arm can do \
+                     ({MAX_TCP_SPEED} m/s, {MAX_TCP_RATE} rad/s); record it more slowly"
                 ));
             }
             twists.push(Twist { v: [row[0], row[1], row[2]], w: [row[3], row[4], row[5]], gripper: row[6] });

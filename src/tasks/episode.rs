@@ -132,8 +132,35 @@ pub fn run_episode(
 }
 
 /// Checks a demo against its task's scene: it starts no lower than the object's highest point,
-/// and a held tool's lowest point is above it too (the approach must be collision free).
+/// a held tool's lowest point is above it too (the approach must be collision free), and its
+/// replay from the training bottleneck stays within the arm's joint speed limits (a faster demo
+/// could not be replayed as recorded: the controller would cut it short, and a physics blow-up
+/// would read as an ordinary task failure).
 pub fn check_demo(env: &mut TaskEnv, demo: &Demo) -> Result<()> {
+    check_demo_geometry(env, demo)?;
+    let object = demo.object_training_pose;
+    env.reset(&object, &demo.bottleneck_in_robot, demo.initial_gripper())?;
+    rotate_by(env, &demo.rotation_r, EpisodeOptions::default().rotate_speed);
+    for (k, t) in demo.twists.iter().enumerate() {
+        let d = env.step_twist(t).speed_demand;
+        if d > MAX_SPEED_DEMAND {
+            return Err(Error::Invalid(format!(
+                "demo of '{}': row twists[{k}] asks a joint for {d:.1}× its speed limit (motion.joint_speed_scale × \
+                 Sawyer's limits) at that point of the replay; the arm cannot follow it as recorded: record it more \
+                 slowly",
+                demo.task
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// How far past a joint's speed limit a demo row may ask. The controller slows such a step down
+/// and catches up over the next ones: the recorded scoop flick asks for up to 1.48× for four steps
+/// and its oracle replay still succeeds 20/20; at 3× the replay is no longer the demo.
+pub const MAX_SPEED_DEMAND: f64 = 3.0;
+
+fn check_demo_geometry(env: &mut TaskEnv, demo: &Demo) -> Result<()> {
     let object = demo.object_training_pose;
     env.reset(&object, &demo.bottleneck_in_robot, demo.initial_gripper())?;
     let top = env.object_top();

@@ -102,11 +102,24 @@ pub fn find(name: &str) -> Result<&'static dyn Task> {
         .ok_or_else(|| Error::UnknownTask { name: name.to_string(), available: names() })
 }
 
-/// Parses a comma-separated task list (`all` or empty = every task), in the order given.
+/// Parses a comma-separated task list (`all` or empty = every task), in the order given; a
+/// task listed twice is an error (it would count its poses twice).
 pub fn parse_list(list: &str) -> Result<Vec<&'static dyn Task>> {
     let list = list.trim();
     if list.is_empty() || list == "all" {
         return Ok(registry().to_vec());
     }
-    list.split(',').map(|s| find(s.trim())).collect()
+    let names: Vec<String> = list.split(',').map(|s| s.trim().to_string()).collect();
+    unique(&names, "--tasks")?;
+    names.iter().map(|s| find(s)).collect()
+}
+
+/// Errors if a name is listed twice in a selection (`what`: the option, e.g. `--tasks`).
+pub fn unique(names: &[String], what: &str) -> Result<()> {
+    for (i, n) in names.iter().enumerate() {
+        if names[..i].contains(n) {
+            return Err(Error::Invalid(format!("{what} lists '{n}' twice; list each once")));
+        }
+    }
+    Ok(())
 }
