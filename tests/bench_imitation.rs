@@ -300,3 +300,23 @@ fn two_training_seeds_give_per_seed_and_mean_figures() {
     b.sort();
     assert_eq!(a, b);
 }
+
+#[test]
+fn record_draws_resumed_episodes_too() {
+    let (_, cache_a, _) = reference();
+    let dir = tempfile::tempdir().unwrap();
+    let (out, cache, rec) = (dir.path().join("out"), dir.path().join("cache"), dir.path().join("strips"));
+    copy_dir(cache_a, &cache);
+    let o = run(&out, &cache, &["--record", rec.to_str().unwrap()]);
+    assert_eq!(counts(&o).1, 0, "every episode was cached");
+    let pngs: Vec<PathBuf> = ["lid", "bottle"]
+        .iter()
+        .flat_map(|t| {
+            std::fs::read_dir(rec.join(t))
+                .map(|rd| rd.flatten().map(|e| e.path()).collect::<Vec<_>>())
+                .unwrap_or_default()
+        })
+        .filter(|p| p.extension().is_some_and(|x| x == "png"))
+        .collect();
+    assert_eq!(pngs.len(), 30, "one strip per episode, resumed or not");
+}

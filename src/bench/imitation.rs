@@ -309,7 +309,8 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
                             &[&nets.keys[0], &nets.keys[1]],
                             serde_json::json!({ "object": [o.x, o.y, o.yaw], "mc_samples": MC_SAMPLES }),
                         );
-                        let ep = cache.get_or_build(&unit, || {
+                        let run = EpisodeRun { cfg, setup, nets: &nets, object: o, pose: p, method: m, seed: s };
+                        let mut rollout = || -> Result<Episode> {
                             if state.is_none() {
                                 let env = setup.env(&cfg.world())?;
                                 let cam = Camera::wrist(env.world.model(), &env.world.arm, cfg.camera.wrist_size)?;
@@ -320,9 +321,25 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
                                 *state = Some((env, cam, third));
                             }
                             let Some((env, cam, third)) = state.as_mut() else { unreachable!() };
-                            let run = EpisodeRun { cfg, setup, nets: &nets, object: o, pose: p, method: m, seed: s };
-                            run_one(&run, opts.record.as_deref(), env, cam, third.as_mut()).map(Stored)
+                            run_one(&run, opts.record.as_deref(), env, cam, third.as_mut())
+                        };
+                        let mut ran = false;
+                        let ep = cache.get_or_build(&unit, || {
+                            ran = true;
+                            rollout().map(Stored)
                         })?;
+                        // --record draws resumed episodes too: replayed (deterministically) to draw them.
+                        if opts.record.is_some() && !ran {
+                            let again = rollout()?;
+                            if again != ep.0 {
+                                return Err(Error::Invalid(format!(
+                                    "{}: replaying the cached episode to draw it gave another result; the cache \
+                                     ({}) was made by other code or inputs: remove it and rerun",
+                                    unit.id,
+                                    cache.dir(&unit).display()
+                                )));
+                            }
+                        }
                         (hooks.episode)(done.fetch_add(1, Ordering::Relaxed) + 1, total);
                         Ok(ep.0)
                     },

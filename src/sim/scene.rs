@@ -9,11 +9,12 @@ use mujoco_rs::prelude::*;
 
 use crate::error::{Error, Result};
 
-/// The project's scene directory: `$C2F_SCENES` if set, else `scenes/` next to Cargo.toml.
+/// The project's scene directory: `$C2F_SCENES` if set (and not empty), else `scenes/` next to
+/// Cargo.toml.
 pub fn scenes_dir() -> PathBuf {
     match std::env::var_os("C2F_SCENES") {
-        Some(d) => PathBuf::from(d),
-        None => Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes"),
+        Some(d) if !d.is_empty() => PathBuf::from(d),
+        _ => Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes"),
     }
 }
 
@@ -44,8 +45,27 @@ pub fn path(name: &str) -> Result<PathBuf> {
     }
 }
 
+/// MuJoCo's warnings go to our stderr, prefixed, instead of its default handler (which also
+/// drops a `MUJOCO_LOG.TXT` into the current directory).
+unsafe extern "C" fn mujoco_warning(msg: *const std::ffi::c_char) {
+    if !msg.is_null() {
+        // SAFETY: MuJoCo passes a NUL-terminated message that lives for the call.
+        let text = unsafe { std::ffi::CStr::from_ptr(msg) }.to_string_lossy();
+        eprintln!("MuJoCo warning: {text}");
+    }
+}
+
+/// Installs [`mujoco_warning`] once per process, before the first model is loaded.
+pub fn route_mujoco_warnings() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    // SAFETY: the hook is written once, before any model exists, so no MuJoCo call reads it
+    // concurrently; the function has the signature MuJoCo expects.
+    ONCE.call_once(|| unsafe { mujoco_rs::mujoco_c::mju_user_warning = Some(mujoco_warning) });
+}
+
 /// Loads an MJCF file; MuJoCo's message and the file path are kept in the error.
 pub fn load_file(path: &Path) -> Result<Arc<MjModel>> {
+    route_mujoco_warnings();
     if !path.is_file() {
         return Err(Error::ModelLoad { path: path.to_path_buf(), message: "no such file".into() });
     }
