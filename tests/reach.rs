@@ -206,7 +206,7 @@ fn object_file_is_wrapped_into_a_scene() {
 "#,
     )
     .unwrap();
-    let obj = ReachObject::from_object_file(&file).unwrap_or_else(|e| panic!("{e}"));
+    let obj = ReachObject::from_object_file(&file, dir.path()).unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(obj.name(), "block");
     assert!(obj.scene().is_file());
     let mut w = obj.load(&Config::default().world()).unwrap();
@@ -229,14 +229,14 @@ fn bad_object_files_are_clear_errors() {
         p
     };
     // Missing file.
-    let e = ReachObject::from_object_file(&dir.path().join("nope.xml")).expect_err("must fail").to_string();
+    let e = ReachObject::from_object_file(&dir.path().join("nope.xml"), dir.path()).expect_err("must fail").to_string();
     assert!(e.contains("nope.xml"), "{e}");
     // Malformed XML: MuJoCo's message and the user's path.
     let p = write(
         "broken.xml",
         "<mujoco><worldbody><body name='object' mocap='true'><geom type='sphere' size='0.05'/></body></worldbody>",
     );
-    let e = ReachObject::from_object_file(&p).expect_err("must fail");
+    let e = ReachObject::from_object_file(&p, dir.path()).expect_err("must fail");
     assert!(matches!(e, Error::ModelLoad { .. }), "{e:?}");
     let s = e.to_string();
     assert!(s.contains("broken.xml") && s.contains("MuJoCo could not load") && s.to_lowercase().contains("xml"), "{s}");
@@ -246,28 +246,28 @@ fn bad_object_files_are_clear_errors() {
         r#"<mujoco><asset><texture name="t" type="2d" file="missing.png"/><material name="m" texture="t"/></asset>
   <worldbody><body name="object" mocap="true" pos="0.6 0 0"><geom type="box" size="0.05 0.05 0.05" material="m"/></body></worldbody></mujoco>"#,
     );
-    let s = ReachObject::from_object_file(&p).expect_err("must fail").to_string();
+    let s = ReachObject::from_object_file(&p, dir.path()).expect_err("must fail").to_string();
     assert!(s.contains("notex.xml") && s.contains("missing.png"), "{s}");
     // No body named object.
     let p = write(
         "noobj.xml",
         r#"<mujoco><worldbody><body name="thing" mocap="true"><geom type="sphere" size="0.05"/></body></worldbody></mujoco>"#,
     );
-    let s = ReachObject::from_object_file(&p).expect_err("must fail").to_string();
+    let s = ReachObject::from_object_file(&p, dir.path()).expect_err("must fail").to_string();
     assert!(s.contains("noobj.xml") && s.contains("object"), "{s}");
     // Not a mocap body.
     let p = write(
         "free.xml",
         r#"<mujoco><worldbody><body name="object" pos="0.6 0 0.05"><geom type="sphere" size="0.05"/></body></worldbody></mujoco>"#,
     );
-    let s = ReachObject::from_object_file(&p).expect_err("must fail").to_string();
+    let s = ReachObject::from_object_file(&p, dir.path()).expect_err("must fail").to_string();
     assert!(s.contains("free.xml") && s.contains("mocap"), "{s}");
     // A name clash with the arena.
     let p = write(
         "clash.xml",
         r#"<mujoco><worldbody><body name="object" mocap="true"><geom name="table" type="sphere" size="0.05"/></body></worldbody></mujoco>"#,
     );
-    let s = ReachObject::from_object_file(&p).expect_err("must fail").to_string();
+    let s = ReachObject::from_object_file(&p, dir.path()).expect_err("must fail").to_string();
     assert!(s.contains("clash.xml") && s.contains("table"), "{s}");
     eprintln!("{s}");
 }
@@ -316,4 +316,153 @@ fn contact_sheet() {
     std::fs::create_dir_all(out.parent().unwrap()).unwrap();
     sheet.save(&out).unwrap();
     eprintln!("wrote {}", out.display());
+}
+
+/// An OBJ box of half-sizes (hx, hy, hz) with its base at z = 0.
+fn obj_box(hx: f64, hy: f64, hz: f64) -> String {
+    let mut s = String::new();
+    for k in 0..8 {
+        let x = if k & 1 != 0 { hx } else { -hx };
+        let y = if k & 2 != 0 { hy } else { -hy };
+        let z = if k & 4 != 0 { 2.0 * hz } else { 0.0 };
+        s.push_str(&format!("v {x} {y} {z}\n"));
+    }
+    // Twelve outward triangles (1-based vertex indices).
+    for f in [
+        [1, 3, 4],
+        [1, 4, 2],
+        [5, 6, 8],
+        [5, 8, 7],
+        [1, 2, 6],
+        [1, 6, 5],
+        [3, 7, 8],
+        [3, 8, 4],
+        [1, 5, 7],
+        [1, 7, 3],
+        [2, 4, 8],
+        [2, 8, 6],
+    ] {
+        s.push_str(&format!("f {} {} {}\n", f[0], f[1], f[2]));
+    }
+    s
+}
+
+/// An OBJ right-triangle prism: legs `a` along x and `b` along y, `h` tall, base at z = 0. Its
+/// principal axes are not x and y, so a box in its inertia frame overstates its extent.
+fn obj_wedge(a: f64, b: f64, h: f64) -> (String, Vec<[f64; 3]>) {
+    let v = vec![[0.0, 0.0, 0.0], [a, 0.0, 0.0], [0.0, b, 0.0], [0.0, 0.0, h], [a, 0.0, h], [0.0, b, h]];
+    let mut s: String = v.iter().map(|p| format!("v {} {} {}\n", p[0], p[1], p[2])).collect();
+    for f in [[1, 3, 2], [4, 5, 6], [1, 2, 5], [1, 5, 4], [2, 3, 6], [2, 6, 5], [3, 1, 4], [3, 4, 6]] {
+        s.push_str(&format!("f {} {} {}\n", f[0], f[1], f[2]));
+    }
+    (s, v)
+}
+
+#[test]
+fn mesh_extents_come_from_the_vertices_of_a_rotated_mesh() {
+    let dir = tempfile::tempdir().unwrap();
+    let (text, verts) = obj_wedge(0.12, 0.04, 0.02);
+    std::fs::write(dir.path().join("wedge.obj"), text).unwrap();
+    let file = dir.path().join("wedge.xml");
+    std::fs::write(
+        &file,
+        r#"<mujoco><asset><mesh name="m" file="wedge.obj"/></asset>
+  <worldbody><body name="object" mocap="true" pos="0.6 0 0">
+    <geom type="mesh" mesh="m" pos="-0.03 -0.01 0" euler="0 0 0.5" contype="2" conaffinity="3"/>
+  </body></worldbody></mujoco>"#,
+    )
+    .unwrap();
+    let obj = ReachObject::from_object_file(&file, dir.path()).unwrap_or_else(|e| panic!("{e}"));
+    let w = obj.load(&Config::default().world()).unwrap();
+    let ext = reach::extent(&w).unwrap();
+    // The wedge's own vertices, turned by 0.5 rad about z and moved by the geom's pos.
+    let (c, s) = (0.5f64.cos(), 0.5f64.sin());
+    let pts: Vec<[f64; 3]> =
+        verts.iter().map(|p| [c * p[0] - s * p[1] - 0.03, s * p[0] + c * p[1] - 0.01, p[2]]).collect();
+    let max = |k: usize| pts.iter().map(|p| p[k]).fold(f64::NEG_INFINITY, f64::max);
+    let min = |k: usize| pts.iter().map(|p| p[k]).fold(f64::INFINITY, f64::min);
+    let f = ext.footprint;
+    for (got, want) in [(f.max_x, max(0)), (f.min_x, min(0)), (f.max_y, max(1)), (f.min_y, min(1)), (ext.top, 0.02)] {
+        assert!((got - want).abs() < 1e-6, "extent {ext:?}: {got} vs {want}");
+    }
+}
+
+#[test]
+fn object_files_explain_themselves() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p
+    };
+    let body = |geom: &str| {
+        format!(
+            "<mujoco>\n<worldbody>\n<body name=\"object\" mocap=\"true\" pos=\"0.6 0 0\">\n{geom}\n</body>\n</worldbody>\n</mujoco>\n"
+        )
+    };
+    // A <compiler> element, by line.
+    let p = write(
+        "comp.xml",
+        &format!("<!-- mine -->\n<compiler angle=\"degree\"/>\n{}", body("<geom type='sphere' size='0.05'/>")),
+    );
+    let s = ReachObject::from_object_file(&p, dir.path()).expect_err("must fail").to_string();
+    assert!(s.contains("comp.xml") && s.contains("line 2") && s.contains("<compiler>"), "{s}");
+    // A schema error, with its line in the user's file (not the include's "line 0").
+    let p = write("attr.xml", &body("<geom type='sphere' size='0.05' bogus='1'/>"));
+    let s = ReachObject::from_object_file(&p, dir.path()).expect_err("must fail").to_string();
+    assert!(s.contains("attr.xml") && s.contains("bogus") && s.contains("line 4"), "{s}");
+    // A name the arena already uses.
+    let p = write("clash2.xml", &body("<geom name='table' type='sphere' size='0.05'/>"));
+    let s = ReachObject::from_object_file(&p, dir.path()).expect_err("must fail").to_string();
+    assert!(s.contains("'table'") && s.contains("arena or the arm") && s.contains("rename"), "{s}");
+    // Too large for the task space, and too tall for an approach: the limits are named.
+    let ts = Config::default().task_space;
+    let p = write("wide.xml", &body("<geom type='box' size='0.3 0.05 0.02' pos='0 0 0.02'/>"));
+    let obj = ReachObject::from_object_file(&p, dir.path()).unwrap();
+    let e = reach::check_size("wide", &reach::extent(&obj.load(&Config::default().world()).unwrap()).unwrap(), &ts);
+    let s = e.expect_err("must fail").to_string();
+    assert!(s.contains("too large") && s.contains("20.0 cm of radius"), "{s}");
+    let p = write("tall.xml", &body("<geom type='box' size='0.04 0.04 0.2' pos='0 0 0.2'/>"));
+    let obj = ReachObject::from_object_file(&p, dir.path()).unwrap();
+    let e = reach::check_size("tall", &reach::extent(&obj.load(&Config::default().world()).unwrap()).unwrap(), &ts);
+    let s = e.expect_err("must fail").to_string();
+    assert!(s.contains("tall") && s.contains("approach") && s.contains("30.0 cm tall"), "{s}");
+    // Every built-in object passes.
+    for name in OBJECTS {
+        reach::check_size(name, &reach::extent(&world(name)).unwrap(), &ts).unwrap();
+    }
+}
+
+#[test]
+fn render_object_writes_the_three_views() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("box.obj"), obj_box(0.06, 0.03, 0.04)).unwrap();
+    let file = dir.path().join("crate.xml");
+    std::fs::write(
+        &file,
+        r#"<mujoco><asset><mesh name="m" file="box.obj"/></asset>
+  <worldbody><body name="object" mocap="true" pos="0.6 0 0">
+    <geom type="mesh" mesh="m" rgba="0.8 0.4 0.1 1" contype="2" conaffinity="3"/>
+  </body></worldbody></mujoco>"#,
+    )
+    .unwrap();
+    let out = dir.path().join("views");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_c2f"))
+        .args(["render", "--object"])
+        .arg(&file)
+        .arg("--out")
+        .arg(&out)
+        .env("C2F_CACHE", dir.path().join("cache"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["wrist_start.png", "wrist_bottleneck.png", "scene.png"] {
+        let img = image::open(out.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(img.width() >= 64, "{f}");
+    }
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("12.0 × 6.0 cm, 8.0 cm tall"),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
 }

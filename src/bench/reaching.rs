@@ -136,7 +136,7 @@ pub fn test_poses(cfg: &Config, name: &str, n: usize, seed: u64, margin: f64) ->
 }
 
 /// Checks the selection and loads every object before any work starts.
-fn prepare(cfg: &Config, opts: &ReachingOptions) -> Result<Vec<(ReachSetup, Pose, f64)>> {
+fn prepare(cfg: &Config, opts: &ReachingOptions, cache: &Cache) -> Result<Vec<(ReachSetup, Pose, f64)>> {
     if opts.poses == 0 {
         return Err(Error::Invalid("--poses must be at least 1".into()));
     }
@@ -145,7 +145,7 @@ fn prepare(cfg: &Config, opts: &ReachingOptions) -> Result<Vec<(ReachSetup, Pose
     }
     let mut objects: Vec<ReachObject> = opts.objects.iter().map(|n| ReachObject::named(n)).collect::<Result<_>>()?;
     for f in &opts.object_files {
-        objects.push(ReachObject::from_object_file(f)?);
+        objects.push(ReachObject::from_object_file(f, &cache.root().join("objects"))?);
     }
     if objects.is_empty() {
         return Err(Error::Invalid("no objects to run; pass --objects or --object".into()));
@@ -156,8 +156,9 @@ fn prepare(cfg: &Config, opts: &ReachingOptions) -> Result<Vec<(ReachSetup, Pose
         if out.iter().any(|(s, _, _)| s.name() == name) {
             return Err(Error::Invalid(format!("object '{name}' is selected twice; list each object once")));
         }
+        let w = obj.load(&cfg.world())?;
+        reach::check_size(&name, &reach::extent(&w)?, &cfg.task_space)?;
         let setup = ReachSetup::new(obj, &cfg.world(), sub_seed(opts.seed, &name))?;
-        let w = setup.new_world(&cfg.world())?;
         let b_obj = reach::object_pose(&w)?.inverse() * setup.bottleneck();
         let margin = reach::footprint(&w).map(|f| f.radius()).unwrap_or(0.0);
         out.push((setup, b_obj, margin));
@@ -168,7 +169,7 @@ fn prepare(cfg: &Config, opts: &ReachingOptions) -> Result<Vec<(ReachSetup, Pose
 /// Runs the bench: every unit this process is responsible for (all of them without a shard),
 /// built or read from `cache`. Returns the measurements, or `None` for a shard.
 pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -> Result<Option<ReachingRun>> {
-    let setups = prepare(cfg, opts)?;
+    let setups = prepare(cfg, opts, cache)?;
     let code = Code::built();
     let seeds = &opts.seeds.0;
     let methods = if opts.methods.is_empty() { Method::all().to_vec() } else { opts.methods.clone() };

@@ -38,6 +38,10 @@ pub enum Command {
         /// Scene name (see `c2f list`).
         #[arg(long, default_value = "arm")]
         scene: String,
+        /// A user's own reaching object (MJCF, see README): writes its wrist view from the start
+        /// height and at its artificial bottleneck, and a third-person view, before any run.
+        #[arg(long, value_name = "FILE.xml", conflicts_with = "scene")]
+        object: Option<PathBuf>,
     },
     /// Check reachability of the task space, IK + servo accuracy, and straight-line tracking.
     CheckRobot {
@@ -206,8 +210,11 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Render { out, scene } if crate::tasks::find(&scene).is_ok() => tasks::render_task(&cfg, &scene, &out),
-        Command::Render { out, scene } => robot::render(&cfg, &scene, &out),
+        Command::Render { out, object: Some(file), .. } => robot::render_object(&cfg, &file, &out),
+        Command::Render { out, scene, .. } if crate::tasks::find(&scene).is_ok() => {
+            tasks::render_task(&cfg, &scene, &out)
+        }
+        Command::Render { out, scene, .. } => robot::render(&cfg, &scene, &out),
         Command::CheckRobot { poses, seed } => robot::check(&cfg, poses, seed),
         Command::RecordDemo { tasks, out } => tasks::record_demo(&cfg, &tasks, out.as_deref()),
         Command::Oracle { tasks, poses, seed, demos, verbose } => {

@@ -25,6 +25,44 @@ pub fn render(cfg: &Config, scene: &str, out: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// `render --object FILE.xml`: what the robot will see of a user's object, before any run: the
+/// wrist view from the start of an approach (above the task-space centre) and at the object's
+/// artificial bottleneck (seed 0), and a third-person view; the object's size is checked too.
+pub fn render_object(cfg: &Config, file: &Path, out: &Path) -> anyhow::Result<()> {
+    use crate::tasks::reach::{self, ReachObject};
+    use crate::tasks::setup::{ReachSetup, Setup};
+    crate::files::ensure_writable_dir(out, "--out")?;
+    let obj = ReachObject::from_object_file(file, &crate::cache::default_dir().join("objects"))?;
+    let name = obj.name().to_string();
+    let mut world = obj.load(&cfg.world())?;
+    let ext = reach::extent(&world)?;
+    let size_check = reach::check_size(&name, &ext, &cfg.task_space);
+    let setup = ReachSetup::new(obj, &cfg.world(), crate::hash::sub_seed(0, &name))?;
+    let b = setup.bottleneck();
+    let ts = &cfg.task_space;
+    let mut wrist = Camera::wrist(world.model(), &world.arm, cfg.camera.wrist_size)?;
+    let mut third = Camera::scene(world.model(), &world.arm, cfg.camera.scene_width, cfg.camera.scene_height)?;
+    let yaw = crate::sim::pose::yaw_of(&b.rotation);
+    world.teleport(&vertical(ts.center_x, ts.center_y, ts.start_height, yaw))?;
+    world.step();
+    wrist.render(&mut world.data)?.save_png(&out.join("wrist_start.png"))?;
+    world.teleport(&b)?;
+    world.step();
+    wrist.render(&mut world.data)?.save_png(&out.join("wrist_bottleneck.png"))?;
+    third.render(&mut world.data)?.save_png(&out.join("scene.png"))?;
+    let f = ext.footprint;
+    println!(
+        "{name}: {:.1} × {:.1} cm, {:.1} cm tall; bottleneck (seed 0) {:.1} cm above the table; wrote {}/{{wrist_start,wrist_bottleneck,scene}}.png",
+        f.width() * 100.0,
+        f.depth() * 100.0,
+        ext.top * 100.0,
+        b.translation.z * 100.0,
+        out.display()
+    );
+    size_check?;
+    Ok(())
+}
+
 pub fn check(cfg: &Config, poses: usize, seed: u64) -> anyhow::Result<()> {
     if poses == 0 {
         bail!("--poses must be at least 1: with no poses there is nothing to check");

@@ -52,6 +52,45 @@ pub const CLEARANCE: f64 = 0.02;
 /// The bottleneck height above `top + CLEARANCE` is uniform in [0, HEIGHT_SPREAD], m.
 pub const HEIGHT_SPREAD: f64 = 0.03;
 
+/// The least height the approach must descend from the start to the highest possible
+/// bottleneck, m: with less, f sees the object only from close up and the approach is no test.
+pub const MIN_APPROACH: f64 = 0.15;
+
+/// Checks that an object of extent `ext` (named `name`) fits the protocol: its footprint fits
+/// the task space at any yaw, and its bottleneck leaves at least [`MIN_APPROACH`] of descent
+/// from the start height. The error names the object, its size and the limit.
+pub fn check_size(name: &str, ext: &Extent, ts: &crate::sim::settings::TaskSpace) -> Result<()> {
+    let f = &ext.footprint;
+    let half = ts.size / 2.0;
+    if f.radius() > half {
+        return Err(Error::Invalid(format!(
+            "object '{name}' is {:.1} × {:.1} cm across (radius {:.1} cm about its frame): too large for the {:.0} × {:.0} cm \
+             task space, where at most {:.1} cm of radius fits at any yaw; scale it down",
+            f.width() * 100.0,
+            f.depth() * 100.0,
+            f.radius() * 100.0,
+            ts.size * 100.0,
+            ts.size * 100.0,
+            half * 100.0
+        )));
+    }
+    let highest = ext.top + CLEARANCE + HEIGHT_SPREAD;
+    if ts.start_height - highest < MIN_APPROACH {
+        return Err(Error::Invalid(format!(
+            "object '{name}' is {:.1} cm tall: its bottleneck (up to {:.1} cm) leaves {:.1} cm of approach below the start \
+             height (task_space.start_height {:.0} cm), less than the {:.0} cm the protocol needs; objects up to {:.1} cm tall \
+             fit: scale it down",
+            ext.top * 100.0,
+            highest * 100.0,
+            (ts.start_height - highest) * 100.0,
+            ts.start_height * 100.0,
+            MIN_APPROACH * 100.0,
+            (ts.start_height - MIN_APPROACH - CLEARANCE - HEIGHT_SPREAD) * 100.0
+        )));
+    }
+    Ok(())
+}
+
 /// The bottleneck's yaw in the object frame is uniform in ±YAW_RANGE, rad (45°).
 pub const YAW_RANGE: f64 = FRAC_PI_4;
 
@@ -164,21 +203,36 @@ impl ObjectHandle {
         self.body_in_object(model, b).is_some()
     }
 
-    /// The object's extent in its own frame, from the model's geom bounding boxes.
+    /// The object's extent in its own frame: mesh geoms by their vertices, other geoms by their
+    /// bounding boxes (exact for boxes, tight for spheres, capsules and cylinders).
     pub fn extent(&self, model: &MjModel) -> Extent {
         let mut lo = Vector3::repeat(f64::INFINITY);
         let mut hi = Vector3::repeat(f64::NEG_INFINITY);
         let (aabb, pos, quat) = (model.geom_aabb(), model.geom_pos(), model.geom_quat());
+        let (types, dataid) = (model.geom_type(), model.geom_dataid());
+        let (vadr, vnum, verts) = (model.mesh_vertadr(), model.mesh_vertnum(), model.mesh_vert());
         for (g, &b) in model.geom_bodyid().iter().enumerate() {
             let Some(tb) = self.body_in_object(model, b as usize) else { continue };
             let t = tb * local_pose(&pos[g], &quat[g]);
+            let mut add = |p: Point3<f64>| {
+                let p = t * p;
+                lo = lo.inf(&p.coords);
+                hi = hi.sup(&p.coords);
+            };
+            if types[g] == MjtGeomBase::mjGEOM_MESH && dataid[g] >= 0 {
+                // A mesh's own vertices (in the geom frame), not the box around its inertia box.
+                let m = dataid[g] as usize;
+                let (a, n) = (vadr[m] as usize, vnum[m] as usize);
+                for v in &verts[a..a + n] {
+                    add(Point3::new(v[0] as f64, v[1] as f64, v[2] as f64));
+                }
+                continue;
+            }
             let c = Vector3::new(aabb[g][0], aabb[g][1], aabb[g][2]);
             let h = Vector3::new(aabb[g][3], aabb[g][4], aabb[g][5]);
             for k in 0..8 {
                 let s = Vector3::new(sign(k & 1), sign(k & 2), sign(k & 4));
-                let p = t * Point3::from(c + h.component_mul(&s));
-                lo = lo.inf(&p.coords);
-                hi = hi.sup(&p.coords);
+                add(Point3::from(c + h.component_mul(&s)));
             }
         }
         Extent { footprint: Footprint { min_x: lo.x, min_y: lo.y, max_x: hi.x, max_y: hi.y }, top: hi.z }
@@ -257,16 +311,29 @@ impl ReachObject {
     /// `contype="2" conaffinity="3"` for the geoms to collide with the arm like the built-in
     /// objects. Geom groups 0–2 are seen by the wrist camera.
     ///
-    /// The wrapper is written to `<OS temp dir>/c2f-reach/NAME-HASH.xml` (NAME = the file's
-    /// stem, HASH from its absolute path) and loaded once here, so a bad file fails now with
-    /// MuJoCo's message and the file's path.
-    pub fn from_object_file(path: &Path) -> Result<ReachObject> {
+    /// The wrapper is written to `wrappers/NAME-HASH.xml` (NAME = the file's stem, HASH from its
+    /// absolute path; the benches use `<cache>/objects/`) and loaded once here, so a bad file
+    /// fails now: with MuJoCo's message and line number in the user's file (the file is loaded on
+    /// its own to find it), a `<compiler>` element named by its line, and a name that clashes
+    /// with the arena or the arm said to be one.
+    pub fn from_object_file(path: &Path, wrappers: &Path) -> Result<ReachObject> {
         let abs = std::fs::canonicalize(path).map_err(|e| Error::ModelLoad {
             path: path.to_path_buf(),
             message: format!("cannot open the object file: {e}"),
         })?;
         if !abs.is_file() {
             return Err(Error::ModelLoad { path: abs, message: "not a file".into() });
+        }
+        let text = std::fs::read_to_string(&abs).map_err(Error::io("reading the object file", &abs))?;
+        if let Some(line) = text.lines().position(|l| l.contains("<compiler")) {
+            return Err(Error::ModelLoad {
+                path: abs,
+                message: format!(
+                    "line {}: a <compiler> element; remove it: the harness sets the compiler (angles in radians, \
+                     eulerseq XYZ, textures and meshes found next to your file), and yours would change the arm too",
+                    line + 1
+                ),
+            });
         }
         let common = std::fs::canonicalize(scene::scenes_dir().join("common"))
             .map_err(Error::io("finding the scene directory's common/ in", scene::scenes_dir()))?;
@@ -285,19 +352,37 @@ impl ReachObject {
         );
         let hash = Sha256::digest(abs.to_string_lossy().as_bytes());
         let tag: String = hash.iter().take(8).map(|b| format!("{b:02x}")).collect();
-        let out_dir = std::env::temp_dir().join("c2f-reach");
-        std::fs::create_dir_all(&out_dir).map_err(Error::io("creating", &out_dir))?;
-        let wrapper = out_dir.join(format!("{}-{tag}.xml", sanitize(&stem)));
+        let wrapper = wrappers.join(format!("{}-{tag}.xml", sanitize(&stem)));
         crate::files::write_atomic(&wrapper, xml.as_bytes())?;
         let model = scene::load_file(&wrapper).map_err(|e| match e {
-            Error::ModelLoad { message, .. } => Error::ModelLoad {
-                path: abs.clone(),
-                message: format!("{message} (loaded through the generated scene {})", wrapper.display()),
-            },
+            Error::ModelLoad { message, .. } => Self::explain(&abs, &wrapper, message),
             other => other,
         })?;
         ObjectHandle::new(&model).map_err(|e| Error::Invalid(format!("object file {}: {e}", abs.display())))?;
         Ok(ReachObject { name: stem, scene: wrapper, source: Some(abs) })
+    }
+
+    /// Turns MuJoCo's message about the wrapper into one about the user's file: its elements are
+    /// reported at "line 0" through the include, so the file is loaded on its own for the line;
+    /// if it loads alone, a repeated name clashes with the arena or the arm.
+    fn explain(abs: &Path, wrapper: &Path, message: String) -> Error {
+        match scene::load_file(abs) {
+            Err(Error::ModelLoad { message: alone, .. }) if !alone.contains("repeated name") => {
+                Error::ModelLoad { path: abs.to_path_buf(), message: alone }
+            }
+            _ if message.contains("repeated name") => Error::ModelLoad {
+                path: abs.to_path_buf(),
+                message: format!(
+                    "{}: the name is already used by the arena or the arm (scenes/common/arena.xml, robot.xml); \
+                     rename it in your file",
+                    message.lines().next().unwrap_or(&message).trim()
+                ),
+            },
+            _ => Error::ModelLoad {
+                path: abs.to_path_buf(),
+                message: format!("{message} (loaded through the generated scene {})", wrapper.display()),
+            },
+        }
     }
 
     /// The object's name (a registered name, or the user file's stem).
