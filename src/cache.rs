@@ -134,11 +134,11 @@ impl std::fmt::Debug for Cache {
     }
 }
 
-/// Where the cache lives by default: `$C2F_CACHE` (unless empty), else `cache/` in the project.
+/// Where the cache lives by default: `$C2F_CACHE` (unless empty), else `cache/` in the data root.
 pub fn default_dir() -> PathBuf {
     match std::env::var_os("C2F_CACHE") {
         Some(d) if !d.is_empty() => PathBuf::from(d),
-        _ => Path::new(env!("CARGO_MANIFEST_DIR")).join("cache"),
+        _ => crate::paths::data("cache"),
     }
 }
 

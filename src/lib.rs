@@ -13,7 +13,7 @@
 //! - [`config`]: typed configuration with defaults, read from YAML.
 //! - [`cache`]: the one verified, locked cache of work units.
 //! - [`files`]: atomic writes of everything the harness produces; [`hash`]: keys and sub-seeds;
-//!   [`validate`]: range checks of configuration values.
+//!   [`validate`]: range checks of configuration values; [`paths`]: where the data is found.
 //! - [`cli`]: the `c2f` command line.
 
 pub mod bench;
@@ -25,6 +25,7 @@ pub mod estimate;
 pub mod files;
 pub mod hash;
 pub mod learn;
+pub mod paths;
 pub mod report;
 pub mod sim;
 pub mod tasks;

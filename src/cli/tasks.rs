@@ -15,7 +15,7 @@ use crate::tasks::{self, script, Task};
 
 /// The committed demo directory: `assets/demos/` next to Cargo.toml.
 pub fn default_demo_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("assets").join("demos")
+    crate::paths::data("assets/demos")
 }
 
 /// The demo file of `task` in `dir`.
@@ -27,14 +27,14 @@ pub fn demo_path(dir: &Path, task: &str) -> PathBuf {
 pub fn git_commit() -> String {
     std::process::Command::new("git")
         .args(["rev-parse", "--short=12", "HEAD"])
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(crate::paths::data_root())
         .output()
         .ok()
         .filter(|o| o.status.success())
         .map(|o| {
             let dirty = std::process::Command::new("git")
                 .args(["status", "--porcelain", "--untracked-files=no"])
-                .current_dir(env!("CARGO_MANIFEST_DIR"))
+                .current_dir(crate::paths::data_root())
                 .output()
                 .map(|d| !d.stdout.is_empty())
                 .unwrap_or(false);

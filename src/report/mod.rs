@@ -52,7 +52,8 @@ pub struct Provenance {
 
 /// The git commit of the source tree, `-dirty` when it has uncommitted changes.
 pub fn git_commit() -> String {
-    let root = env!("CARGO_MANIFEST_DIR");
+    let root = crate::paths::data_root().to_string_lossy().into_owned();
+    let root = root.as_str();
     let out = std::process::Command::new("git").args(["-C", root, "rev-parse", "HEAD"]).output();
     let Ok(out) = out else { return "unknown (git not found)".into() };
     if !out.status.success() {

@@ -9,12 +9,12 @@ use mujoco_rs::prelude::*;
 
 use crate::error::{Error, Result};
 
-/// The project's scene directory: `$C2F_SCENES` if set (and not empty), else `scenes/` next to
-/// Cargo.toml.
+/// The scene directory: `$C2F_SCENES` if set (and not empty), else `scenes/` in the data root
+/// ([`crate::paths`]).
 pub fn scenes_dir() -> PathBuf {
     match std::env::var_os("C2F_SCENES") {
         Some(d) if !d.is_empty() => PathBuf::from(d),
-        _ => Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes"),
+        _ => crate::paths::data("scenes"),
     }
 }
 

@@ -61,10 +61,11 @@ pub fn scene_fingerprint(scene: &Path, extra: Option<&Path>) -> String {
     if let Some(e) = extra {
         files.push(e.to_path_buf());
     }
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    for dir in
-        [crate::sim::scene::scenes_dir().join("common"), root.join("assets/textures"), root.join("assets/meshes")]
-    {
+    for dir in [
+        crate::sim::scene::scenes_dir().join("common"),
+        crate::paths::data("assets/textures"),
+        crate::paths::data("assets/meshes"),
+    ] {
         if let Ok(rd) = std::fs::read_dir(&dir) {
             let mut v: Vec<_> = rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.is_file()).collect();
             v.sort();
