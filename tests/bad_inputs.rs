@@ -233,7 +233,7 @@ fn bench_inputs_fail_before_any_work() {
         "no poses",
     ));
     for (i, t) in times.iter().enumerate() {
-        assert!(*t < Duration::from_secs(3), "case {i} took {t:?}: checked after work started?");
+        assert!(*t < Duration::from_secs(1), "case {i} took {t:?}: checked after work started?");
     }
     assert!(!Path::new(cache).join("datasets").exists(), "work started before an input was checked");
 }

@@ -27,7 +27,8 @@ fn bench(sub: &str, out: &Path, cache: &Path, extra: &[&str]) -> Command {
 fn ok(o: Output) -> Output {
     assert!(
         o.status.success(),
-        "failed: {}\n{}",
+        "failed ({}): {}\n{}",
+        o.status,
         String::from_utf8_lossy(&o.stdout),
         String::from_utf8_lossy(&o.stderr)
     );

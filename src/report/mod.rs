@@ -22,7 +22,8 @@ pub mod reaching;
 pub struct Provenance {
     /// The command line that produced it.
     pub command: String,
-    /// `git rev-parse HEAD` of the source tree (with `-dirty` if it had uncommitted changes).
+    /// `git rev-parse HEAD` of the source tree (with `-dirty` if it had uncommitted changes outside
+    /// `results/`, which a run regenerates).
     pub git_commit: String,
     /// The run's seed (object poses, bottlenecks; the default training seed).
     pub seed: u64,
@@ -61,7 +62,7 @@ pub fn git_commit() -> String {
     }
     let mut c = String::from_utf8_lossy(&out.stdout).trim().to_string();
     let dirty = std::process::Command::new("git")
-        .args(["-C", root, "status", "--porcelain", "--untracked-files=no"])
+        .args(["-C", root, "status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)results"])
         .output()
         .map(|o| !o.stdout.is_empty())
         .unwrap_or(false);
