@@ -1,6 +1,7 @@
 //! Table II from a finished `bench imitation` run: success per task and method (per-pose Wilson
 //! intervals; with several training seeds, the mean over seeds and the between-seed spread),
-//! the paper's rows and findings, errors, failure reasons and f/g validation errors.
+//! the paper's rows and findings (decided by paired tests, [`crate::report::stats`]), errors,
+//! failure reasons and f/g validation errors.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -11,6 +12,7 @@ use crate::bench::imitation::{Episode, ImitationRun, NetErrors};
 use crate::error::Result;
 use crate::estimate::wilson95;
 use crate::report::paper::{self, ImitationRow, Named, PaperTable};
+use crate::report::stats::{compare_success, Comparison, Pair};
 use crate::report::{fmt0, fmt1, Document, Finding, Provenance, Table};
 
 /// One training seed's success per task and its average.
@@ -123,38 +125,77 @@ fn method_row(name: &str, episodes: &[Episode], tasks: &[String], seeds: &[u64])
     MethodRow { name: name.to_string(), success_pct, wilson95_pct, seed_sd_pct, average, average_seed_sd, per_seed }
 }
 
-/// The paper's Table II findings, decided on the averages over the tasks run.
-pub fn findings(rows: &[MethodRow], paper: &[PaperRow]) -> Vec<Finding> {
+/// Matched pairs of methods `a` and `b`: the same task, training seed and pose; success as 0/1.
+fn success_pairs(episodes: &[Episode], tasks: &[String], seeds: &[u64], a: &str, b: &str) -> Vec<Pair> {
+    let key = |e: &Episode| (e.task.clone(), e.seed, e.pose);
+    let bs: BTreeMap<_, bool> = episodes.iter().filter(|e| e.method == b).map(|e| (key(e), e.success)).collect();
+    episodes
+        .iter()
+        .filter(|e| e.method == a)
+        .filter_map(|e| {
+            let other = *bs.get(&key(e))?;
+            Some(Pair {
+                stratum: tasks.iter().position(|t| *t == e.task)?,
+                seed: seeds.iter().position(|s| *s == e.seed)?,
+                a: e.success as u8 as f64,
+                b: other as u8 as f64,
+            })
+        })
+        .collect()
+}
+
+/// `b` succeeds more often than `a`: over all tasks, and task by task.
+fn better(episodes: &[Episode], tasks: &[String], seeds: &[u64], a: &str, b: &str) -> (Comparison, Vec<Comparison>) {
+    let pairs = success_pairs(episodes, tasks, seeds, a, b);
+    let seed = crate::hash::sub_seed(0, &format!("{a}/{b}"));
+    let all = compare_success(&format!("{b} − {a}, all tasks"), &pairs, true, seed);
+    let per = tasks
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let p: Vec<Pair> = pairs.iter().filter(|p| p.stratum == i).map(|p| Pair { stratum: 0, ..*p }).collect();
+            compare_success(&format!("{b} − {a}, {t}"), &p, true, seed)
+        })
+        .collect();
+    (all, per)
+}
+
+/// The paper's Table II findings, each decided by exact McNemar tests on the paired episodes
+/// (pooled over tasks, and per task), with the averages beside the paper's.
+pub fn findings(rows: &[MethodRow], paper: &[PaperRow], run: &ImitationRun) -> Vec<Finding> {
     let avg = |n: &str| rows.iter().find(|r| r.name == n).map(|r| r.average);
     let pav = |n: &str| paper.iter().find(|r| r.name == n).map(|r| fmt1(r.average)).unwrap_or_else(|| "–".into());
-    let (pvs, pvsc, pfi, pfic) =
-        (pav("Visual Servoing"), pav("Visual Servoing + Correction"), pav("Filtering"), pav("Filtering + Correction"));
+    let (vs_n, vsc_n, fi_n, fic_n) =
+        ("Visual Servoing", "Visual Servoing + Correction", "Filtering", "Filtering + Correction");
+    let (pvs, pvsc, pfi, pfic) = (pav(vs_n), pav(vsc_n), pav(fi_n), pav(fic_n));
     let mut out = Vec::new();
-    if let (Some(vs), Some(vsc), Some(fi), Some(fic)) =
-        (avg("Visual Servoing"), avg("Visual Servoing + Correction"), avg("Filtering"), avg("Filtering + Correction"))
-    {
-        out.push(Finding {
-            claim: "The last-inch correction raises success (with Visual Servoing and with Filtering)".into(),
-            holds: vsc > vs && fic > fi,
-            evidence: format!(
-                "average success: Visual Servoing {vs:.1} % → + Correction {vsc:.1} %; Filtering {fi:.1} % → + Correction {fic:.1} % (paper: {pvs} → {pvsc}; {pfi} → {pfic})"
-            ),
-        });
-        out.push(Finding {
-            claim: "Filtering beats Visual Servoing (without and with the correction)".into(),
-            holds: fi > vs && fic > vsc,
-            evidence: format!(
-                "average success: Filtering {fi:.1} % vs Visual Servoing {vs:.1} %; with correction {fic:.1} % vs {vsc:.1} % (paper: {pfi} vs {pvs}; {pfic} vs {pvsc})"
-            ),
-        });
-        out.push(Finding {
-            claim: "Filtering + Correction is the best method on average".into(),
-            holds: fic >= vs.max(vsc).max(fi),
-            evidence: format!(
-                "averages: Filtering + Correction {fic:.1} %, Visual Servoing + Correction {vsc:.1} %, Filtering {fi:.1} %, Visual Servoing {vs:.1} % (paper: {pfic}, {pvsc}, {pfi}, {pvs})"
-            ),
-        });
-    }
+    let (Some(vs), Some(vsc), Some(fi), Some(fic)) = (avg(vs_n), avg(vsc_n), avg(fi_n), avg(fic_n)) else { return out };
+    let cmp = |a: &str, b: &str| better(&run.episodes, &run.tasks, &run.seeds, a, b);
+    let finding = |claim: &str, evidence: String, parts: Vec<(Comparison, Vec<Comparison>)>| {
+        let (all, per): (Vec<_>, Vec<_>) = parts.into_iter().unzip();
+        Finding::new(claim, evidence, all, per.into_iter().flatten().collect())
+    };
+    out.push(finding(
+        "The last-inch correction raises success (with Visual Servoing and with Filtering)",
+        format!(
+            "average success: Visual Servoing {vs:.1} % → + Correction {vsc:.1} %; Filtering {fi:.1} % → + Correction {fic:.1} % (paper: {pvs} → {pvsc}; {pfi} → {pfic})"
+        ),
+        vec![cmp(vs_n, vsc_n), cmp(fi_n, fic_n)],
+    ));
+    out.push(finding(
+        "Filtering beats Visual Servoing (without and with the correction)",
+        format!(
+            "average success: Filtering {fi:.1} % vs Visual Servoing {vs:.1} %; with correction {fic:.1} % vs {vsc:.1} % (paper: {pfi} vs {pvs}; {pfic} vs {pvsc})"
+        ),
+        vec![cmp(vs_n, fi_n), cmp(vsc_n, fic_n)],
+    ));
+    out.push(finding(
+        "Filtering + Correction is the best method on average",
+        format!(
+            "averages: Filtering + Correction {fic:.1} %, Visual Servoing + Correction {vsc:.1} %, Filtering {fi:.1} %, Visual Servoing {vs:.1} % (paper: {pfic}, {pvsc}, {pfi}, {pvs})"
+        ),
+        vec![cmp(vsc_n, fic_n), cmp(fi_n, fic_n), cmp(vs_n, fic_n)],
+    ));
     out
 }
 
@@ -175,7 +216,7 @@ pub fn report(run: &ImitationRun, provenance: Provenance) -> Result<ImitationRep
     let names: Vec<&str> = run.methods.iter().map(|m| m.name()).collect();
     let rows: Vec<MethodRow> = names.iter().map(|n| method_row(n, &run.episodes, &run.tasks, &run.seeds)).collect();
     let paper = paper_rows(&paper::table2()?, &run.tasks);
-    let findings = findings(&rows, &paper);
+    let findings = findings(&rows, &paper, run);
     Ok(ImitationReport {
         provenance,
         tasks: run.tasks.clone(),

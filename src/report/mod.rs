@@ -11,11 +11,13 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::report::stats::{Comparison, Verdict};
 
 pub mod figure;
 pub mod imitation;
 pub mod paper;
 pub mod reaching;
+pub mod stats;
 
 /// Where a result file came from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -117,13 +119,13 @@ impl Provenance {
         }
     }
 
-    /// How a finding reads in this run: "holds" / "does not hold", or, for a smoke run, that its
-    /// verdict means nothing.
+    /// How a finding reads in this run: "holds" / "does not hold" / "inconclusive", or, for a
+    /// smoke run, that its verdict means nothing.
     pub fn verdict(&self, f: &Finding) -> &'static str {
-        match (self.smoke, f.holds) {
-            (true, _) => "smoke run: verdict not meaningful",
-            (false, true) => "holds",
-            (false, false) => "does not hold",
+        if self.smoke {
+            "smoke run: verdict not meaningful"
+        } else {
+            f.verdict.text()
         }
     }
 
@@ -186,15 +188,72 @@ pub fn csv_field(s: &str) -> String {
     }
 }
 
-/// A paper finding and whether the simulation reproduces it.
+/// A paper finding and what the simulation says of it, decided by paired tests at 95 %.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Finding {
     /// The claim.
     pub claim: String,
-    /// Whether it holds here.
-    pub holds: bool,
-    /// The numbers that decide it.
+    /// Holds, does not hold (significant the other way) or inconclusive: all of `comparisons`
+    /// must hold for it to hold.
+    pub verdict: Verdict,
+    /// The averages behind it, beside the paper's.
     pub evidence: String,
+    /// The paired comparisons that decide it (over every task or object).
+    pub comparisons: Vec<Comparison>,
+    /// The same comparisons scene by scene (task or object), for the detail section.
+    pub per_scene: Vec<Comparison>,
+}
+
+impl Finding {
+    /// Decides a finding from its comparisons.
+    pub fn new(claim: &str, evidence: String, comparisons: Vec<Comparison>, per_scene: Vec<Comparison>) -> Finding {
+        let verdict = Verdict::all(&comparisons.iter().map(|c| c.verdict).collect::<Vec<_>>());
+        Finding { claim: claim.to_string(), verdict, evidence, comparisons, per_scene }
+    }
+}
+
+/// A comparison in words: "VS+C − VS: +1.3 pp [−5.0, +7.5], p = 0.82 (exact McNemar, ...)".
+pub fn comparison_text(c: &Comparison) -> String {
+    format!(
+        "{}: {:+.1} {} [{:+.1}, {:+.1}], p = {} ({}, {} pairs)",
+        c.what,
+        c.effect,
+        c.unit,
+        c.interval.0,
+        c.interval.1,
+        fmt_p(c.p),
+        c.test,
+        c.pairs
+    )
+}
+
+/// A p-value with two significant digits (`< 0.0001` below that).
+pub fn fmt_p(p: f64) -> String {
+    if p < 1e-4 {
+        "< 0.0001".into()
+    } else if p < 0.01 {
+        format!("{p:.4}")
+    } else {
+        format!("{p:.2}")
+    }
+}
+
+/// The per-scene comparisons of `findings` as a table.
+pub fn per_scene_table(findings: &[Finding]) -> Table {
+    let mut t = Table::new(["comparison", "effect", "95 % interval", "p", "verdict"]);
+    let mut seen = std::collections::BTreeSet::new();
+    for f in findings {
+        for c in f.per_scene.iter().filter(|c| seen.insert(c.what.clone())) {
+            t.push(vec![
+                c.what.clone(),
+                format!("{:+.1} {}", c.effect, c.unit),
+                format!("[{:+.1}, {:+.1}]", c.interval.0, c.interval.1),
+                fmt_p(c.p),
+                c.verdict.text().into(),
+            ]);
+        }
+    }
+    t
 }
 
 /// A table as text cells: the header, which columns are numeric (right-aligned), the rows.
@@ -314,9 +373,26 @@ impl Document {
         md.push_str(&format!("\n{}\n\n", self.intro));
         md.push_str(&self.table.markdown());
         md.push_str(&self.after_table);
-        md.push_str("\n## The paper's findings\n\n");
+        md.push_str(
+            "\n## The paper's findings\n\nEach claim is decided by paired tests over the same poses and networks at \
+             95 %: it *holds* when every comparison behind it is significant in the claimed direction, *does not hold* \
+             when one is significant the other way, and is *inconclusive* otherwise. Effects are differences of the \
+             second method minus the first, averaged over scenes, with a hierarchical bootstrap interval (training \
+             seeds, then poses within each scene).\n\n",
+        );
         for f in &self.findings {
             md.push_str(&format!("- **{}** — {}: {}\n", self.provenance.verdict(f), f.claim, f.evidence));
+            for c in &f.comparisons {
+                md.push_str(&format!("  - {}: {}\n", comparison_text(c), c.verdict.text()));
+            }
+        }
+        if self.findings.iter().any(|f| !f.per_scene.is_empty()) {
+            md.push_str(&format!(
+                "\n## The findings' comparisons scene by scene\n\nThe same paired tests, one scene at a time (each at \
+                 95 %, not corrected for the number of comparisons: read them as where an effect comes from, not as \
+                 findings of their own).\n\n{}",
+                per_scene_table(&self.findings).markdown()
+            ));
         }
         for (h, body) in &self.sections {
             md.push_str(&format!("\n## {h}\n\n{body}"));

@@ -11,6 +11,7 @@ use crate::bench::reaching::{Episode, ObjectInfo, ReachingRun};
 use crate::error::Result;
 use crate::estimate::Summary;
 use crate::report::paper::{self, Named};
+use crate::report::stats::{compare_noninferior, compare_values, Comparison, Pair};
 use crate::report::{fmt1, Document, Finding, Provenance, Table};
 
 /// Mean / min / max.
@@ -161,19 +162,80 @@ pub fn table(episodes: &[Episode], objects: &[String], methods: &[String], seeds
         .collect()
 }
 
-/// The paper's three Table I findings, decided on the mean errors.
-pub fn findings(rows: &[MethodRow], paper: &[PaperRow]) -> Vec<Finding> {
+/// Matched pairs of methods `a` and `b` (same object, training seed and pose) of `value`.
+fn value_pairs(run: &ReachingRun, a: &str, b: &str, value: fn(&Episode) -> f64) -> Vec<Pair> {
+    let key = |e: &Episode| (e.object.clone(), e.seed, e.pose);
+    let bs: std::collections::BTreeMap<_, f64> =
+        run.episodes.iter().filter(|e| e.method == b).map(|e| (key(e), value(e))).collect();
+    run.episodes
+        .iter()
+        .filter(|e| e.method == a)
+        .filter_map(|e| {
+            Some(Pair {
+                stratum: run.objects.iter().position(|o| *o == e.object)?,
+                seed: run.seeds.iter().position(|s| *s == e.seed)?,
+                a: value(e),
+                b: *bs.get(&key(e))?,
+            })
+        })
+        .collect()
+}
+
+/// What a comparison of errors claims of b against a.
+#[derive(Clone, Copy)]
+enum Claim {
+    /// b's error is lower.
+    Lower,
+    /// b's error is at most this much higher (non-inferiority margin).
+    AtMost(f64),
+}
+
+/// One comparison of `b` against `a` on position (`pos`) or orientation error, over all objects
+/// and object by object.
+fn compare(run: &ReachingRun, a: &str, b: &str, pos: bool, claim: Claim) -> (Comparison, Vec<Comparison>) {
+    let (value, unit, what): (fn(&Episode) -> f64, &str, &str) =
+        if pos { (|e| e.pos_mm, "mm", "position") } else { (|e| e.ori_deg, "°", "orientation") };
+    let pairs = value_pairs(run, a, b, value);
+    let seed = crate::hash::sub_seed(0, &format!("{a}/{b}/{what}"));
+    let one = |label: String, p: &[Pair]| match claim {
+        Claim::Lower => compare_values(&label, unit, p, false, seed),
+        Claim::AtMost(m) => compare_noninferior(&label, unit, p, m, seed),
+    };
+    let all = one(format!("{b} − {a}, {what} error, all objects"), &pairs);
+    let per = run
+        .objects
+        .iter()
+        .enumerate()
+        .map(|(i, o)| {
+            let p: Vec<Pair> = pairs.iter().filter(|p| p.stratum == i).map(|p| Pair { stratum: 0, ..*p }).collect();
+            one(format!("{b} − {a}, {what} error, {o}"), &p)
+        })
+        .collect();
+    (all, per)
+}
+
+/// The paper's three Table I findings, each decided by paired sign-flip tests on the errors
+/// (stratified by object), with the means beside the paper's.
+pub fn findings(rows: &[MethodRow], paper: &[PaperRow], run: &ReachingRun) -> Vec<Finding> {
     let mut out = Vec::new();
     let get = |n: &str| rows.iter().find(|r| r.name == n).map(|r| (r.pos_mm.mean, r.ori_deg.mean));
     let pp = |n: &str| paper.iter().find(|r| r.name == n).map(|r| (r.pos_mm.mean, r.ori_deg.mean));
     let p2 = |n: &str| pp(n).map(|(p, o)| format!("{p:.1}/{o:.1}")).unwrap_or_else(|| "–".into());
     let p1 = |n: &str| pp(n).map(|(p, _)| format!("{p:.1}")).unwrap_or_else(|| "–".into());
+    let finding = |claim: &str, evidence: String, parts: Vec<(Comparison, Vec<Comparison>)>| {
+        let (all, per): (Vec<_>, Vec<_>) = parts.into_iter().unzip();
+        Finding::new(claim, evidence, all, per.into_iter().flatten().collect())
+    };
     if let (Some(vs), Some(bp), Some(fp)) = (get("Visual Servoing"), get("Batch (Prior)"), get("Filtering (Prior)")) {
-        let holds = bp.0 < vs.0 && fp.0 < vs.0 && bp.1 < vs.1 && fp.1 < vs.1;
-        out.push(Finding {
-            claim: "Fusing predictions (Batch / Filtering with Prior) beats Visual Servoing".into(),
-            holds,
-            evidence: format!(
+        let mut parts = Vec::new();
+        for m in ["Batch (Prior)", "Filtering (Prior)"] {
+            for pos in [true, false] {
+                parts.push(compare(run, "Visual Servoing", m, pos, Claim::Lower));
+            }
+        }
+        out.push(finding(
+            "Fusing predictions (Batch / Filtering with Prior) beats Visual Servoing",
+            format!(
                 "mean position / orientation error: Visual Servoing {:.1} mm / {:.1}°, Batch (Prior) {:.1} mm / {:.1}°, Filtering (Prior) {:.1} mm / {:.1}° (paper: {}, {}, {})",
                 vs.0,
                 vs.1,
@@ -185,20 +247,25 @@ pub fn findings(rows: &[MethodRow], paper: &[PaperRow]) -> Vec<Finding> {
                 p2("Batch (Prior)"),
                 p2("Filtering (Prior)")
             ),
-        });
+            parts,
+        ));
     }
     let fam = |f: &str| -> Option<[(f64, f64); 3]> {
         Some([get(&format!("{f} (Prior)"))?, get(&format!("{f} (Dropout)"))?, get(&format!("{f} (Predicted)"))?])
     };
     if let (Some(b), Some(f)) = (fam("Batch"), fam("Filtering")) {
-        let holds = b[0].0 < b[1].0 && b[0].0 < b[2].0 && f[0].0 < f[1].0 && f[0].0 < f[2].0;
         let u = ["Prior", "Dropout", "Predicted"];
         let pb: Vec<String> = u.iter().map(|x| p1(&format!("Batch ({x})"))).collect();
         let pf: Vec<String> = u.iter().map(|x| p1(&format!("Filtering ({x})"))).collect();
-        out.push(Finding {
-            claim: "A constant Prior uncertainty beats Dropout and Predicted (mean position error, Batch and Filtering)".into(),
-            holds,
-            evidence: format!(
+        let mut parts = Vec::new();
+        for fam in ["Batch", "Filtering"] {
+            for other in ["Dropout", "Predicted"] {
+                parts.push(compare(run, &format!("{fam} ({other})"), &format!("{fam} (Prior)"), true, Claim::Lower));
+            }
+        }
+        out.push(finding(
+            "A constant Prior uncertainty beats Dropout and Predicted (mean position error, Batch and Filtering)",
+            format!(
                 "Batch: Prior {:.1}, Dropout {:.1}, Predicted {:.1} mm; Filtering: Prior {:.1}, Dropout {:.1}, Predicted {:.1} mm (paper: {}; {})",
                 b[0].0,
                 b[1].0,
@@ -209,7 +276,8 @@ pub fn findings(rows: &[MethodRow], paper: &[PaperRow]) -> Vec<Finding> {
                 pb.join(", "),
                 pf.join(", ")
             ),
-        });
+            parts,
+        ));
         let diff = (0..3).map(|i| f[i].0 - b[i].0).sum::<f64>() / 3.0;
         let pd: Vec<String> = u
             .iter()
@@ -218,10 +286,13 @@ pub fn findings(rows: &[MethodRow], paper: &[PaperRow]) -> Vec<Finding> {
                 _ => "–".into(),
             })
             .collect();
-        out.push(Finding {
-            claim: "Filtering is at least as good as Batch (mean position error averaged over the three uncertainties, within 0.1 mm)".into(),
-            holds: diff <= 0.1,
-            evidence: format!(
+        let parts = u
+            .iter()
+            .map(|x| compare(run, &format!("Batch ({x})"), &format!("Filtering ({x})"), true, Claim::AtMost(0.1)))
+            .collect();
+        out.push(finding(
+            "Filtering is at least as good as Batch (mean position error, within 0.1 mm, for each uncertainty)",
+            format!(
                 "Filtering − Batch: Prior {:+.2}, Dropout {:+.2}, Predicted {:+.2} mm, average {:+.2} mm (paper: {})",
                 f[0].0 - b[0].0,
                 f[1].0 - b[1].0,
@@ -229,7 +300,8 @@ pub fn findings(rows: &[MethodRow], paper: &[PaperRow]) -> Vec<Finding> {
                 diff,
                 pd.join(", ")
             ),
-        });
+            parts,
+        ));
     }
     out
 }
@@ -247,7 +319,7 @@ pub fn report(run: &ReachingRun, provenance: Provenance) -> Result<ReachingRepor
             ori_deg: Mmm { mean: r.ori_deg[0], min: r.ori_deg[1], max: r.ori_deg[2] },
         })
         .collect();
-    let findings = findings(&rows, &paper);
+    let findings = findings(&rows, &paper, run);
     Ok(ReachingReport {
         provenance,
         objects: run.objects.clone(),
