@@ -215,13 +215,13 @@ impl Finding {
 /// A comparison in words: "VS+C − VS: +1.3 pp [−5.0, +7.5], p = 0.82 (exact McNemar, ...)".
 pub fn comparison_text(c: &Comparison) -> String {
     format!(
-        "{}: {:+.1} {} [{:+.1}, {:+.1}], p = {} ({}, {} pairs)",
+        "{}: {:+.1} {} [{:+.1}, {:+.1}], p {} ({}, {} pairs)",
         c.what,
         c.effect,
         c.unit,
         c.interval.0,
         c.interval.1,
-        fmt_p(c.p),
+        if c.p < 1e-4 { "< 0.0001".to_string() } else { format!("= {}", fmt_p(c.p)) },
         c.test,
         c.pairs
     )
