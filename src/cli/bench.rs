@@ -166,6 +166,21 @@ fn shard_done(shard: Shard, cache: &Cache, bench: &str) {
     );
 }
 
+/// Prints a finished run's findings, stage times and cache counts.
+fn summary(p: &Provenance, findings: &[crate::report::Finding]) {
+    for f in findings {
+        println!("{}: {} — {}", p.verdict(f), f.claim, f.evidence);
+    }
+    let st: Vec<String> = p.stages.iter().map(|(s, t)| format!("{s} {t:.1} s")).collect();
+    println!(
+        "stages: {}; total {:.1} s; cache units: {} reused, {} built",
+        st.join(", "),
+        p.wall_time_s,
+        p.units_reused,
+        p.units_built
+    );
+}
+
 /// `c2f bench reaching` (`merge`: from a cache the shards filled).
 pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Result<()> {
     let t0 = Instant::now();
@@ -212,17 +227,7 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Resul
             p.map(|p| format!("{:.1}", p.ori_deg.mean)).unwrap_or_default()
         );
     }
-    for f in &r.findings {
-        println!("{}: {} — {}", r.provenance.verdict(f), f.claim, f.evidence);
-    }
-    let st: Vec<String> = r.provenance.stages.iter().map(|(s, t)| format!("{s} {t:.1} s")).collect();
-    println!(
-        "stages: {}; total {:.1} s; cache units: {} reused, {} built",
-        st.join(", "),
-        r.provenance.wall_time_s,
-        r.provenance.units_reused,
-        r.provenance.units_built
-    );
+    summary(&r.provenance, &r.findings);
     println!("wrote {}/reaching.{{md,csv,tex,json}}", a.out.display());
     Ok(())
 }
@@ -293,17 +298,7 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
         }
         println!(" {:>6.1}", m.average);
     }
-    for f in &r.findings {
-        println!("{}: {} — {}", r.provenance.verdict(f), f.claim, f.evidence);
-    }
-    let st: Vec<String> = r.provenance.stages.iter().map(|(s, t)| format!("{s} {t:.1} s")).collect();
-    println!(
-        "stages: {}; total {:.1} s; cache units: {} reused, {} built",
-        st.join(", "),
-        r.provenance.wall_time_s,
-        r.provenance.units_reused,
-        r.provenance.units_built
-    );
+    summary(&r.provenance, &r.findings);
     println!("wrote {}/imitation.{{md,csv,tex,json,png}}", a.out.display());
     Ok(())
 }
