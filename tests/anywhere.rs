@@ -2,20 +2,10 @@
 //! from `/`; a copied binary finds its data next to itself (`../share/c2f`) before the build-time
 //! checkout, and `$C2F_HOME` overrides both.
 
+mod common;
+use common::copy_dir;
 use std::path::Path;
 use std::process::Command;
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap().flatten() {
-        let (p, q) = (e.path(), to.join(e.file_name()));
-        if p.is_dir() {
-            copy_dir(&p, &q);
-        } else {
-            std::fs::copy(&p, &q).unwrap();
-        }
-    }
-}
 
 /// A data root holding only the arm scene (and the shared parts).
 fn arm_only(root: &Path) {

@@ -5,6 +5,8 @@
 //! byte-identical tables; two processes on one cache build each unit once; `--seeds 2` has
 //! per-seed and mean figures and leaves the first seed's episodes unchanged.
 
+mod common;
+use common::copy_dir;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -108,18 +110,6 @@ fn reference() -> &'static (PathBuf, PathBuf, (usize, usize)) {
         let o = run(&out, &cache, &[]);
         (out, cache, counts(&o))
     })
-}
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap().flatten() {
-        let (p, q) = (e.path(), to.join(e.file_name()));
-        if p.is_dir() {
-            copy_dir(&p, &q);
-        } else {
-            std::fs::copy(&p, &q).unwrap();
-        }
-    }
 }
 
 #[test]

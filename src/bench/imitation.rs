@@ -23,7 +23,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::bench::approach::{approach, correct, ApproachOptions, Predictor};
-use crate::bench::plan::{balance, mine, Seeds, Shard};
+use crate::bench::plan::{balance, deal_episodes, mine, Seeds, Shard};
 use crate::bench::units::{episode_unit, network, Code, Stored};
 use crate::bench::Hooks;
 use crate::cache::{Cache, Unit};
@@ -260,16 +260,7 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
         let name = setup.task.name();
         let objects = sample_object_poses(setup.task, &cfg.task_space, opts.poses, opts.seed)?;
         for &s in seeds {
-            let jobs: Vec<(usize, ImMethod)> =
-                (0..opts.poses).flat_map(|p| methods.iter().map(move |&m| (p, m))).collect();
-            let n = opts.shard.map_or(1, |sh| sh.count);
-            let jobs: Vec<(usize, ImMethod)> = jobs
-                .into_iter()
-                .enumerate()
-                .filter(|(k, _)| mine(opts.shard, (index + k) % n))
-                .map(|(_, j)| j)
-                .collect();
-            index += opts.poses * methods.len();
+            let jobs = deal_episodes(opts.poses, &methods, &mut index, opts.shard);
             if jobs.is_empty() {
                 continue;
             }

@@ -98,6 +98,26 @@ pub fn mine(shard: Option<Shard>, assigned: usize) -> bool {
     shard.is_none_or(|s| s.index - 1 == assigned)
 }
 
+/// The (pose, method) episodes of one (scene, seed) that `shard` runs, dealt round robin over the
+/// whole run: the run's episodes are numbered in order, `offset` is the number of this batch's
+/// first, and episode k goes to shard k mod n. Advances `offset` past the batch.
+pub fn deal_episodes<M: Copy>(
+    poses: usize,
+    methods: &[M],
+    offset: &mut usize,
+    shard: Option<Shard>,
+) -> Vec<(usize, M)> {
+    let n = shard.map_or(1, |s| s.count);
+    let first = *offset;
+    *offset += poses * methods.len();
+    (0..poses)
+        .flat_map(|p| methods.iter().map(move |&m| (p, m)))
+        .enumerate()
+        .filter(|(k, _)| mine(shard, (first + k) % n))
+        .map(|(_, j)| j)
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -118,6 +138,17 @@ mod tests {
         for bad in ["0/3", "4/3", "1/0", "x", "1-3"] {
             assert!(bad.parse::<Shard>().is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn episodes_are_dealt_round_robin_across_batches() {
+        let shard = |i| Some(Shard { index: i, count: 3 });
+        let (mut a, mut b) = (0, 0);
+        // Batch 1: episodes 0..4 → shard 1 gets 0 and 3; batch 2: 4..8 → shard 1 gets 6.
+        assert_eq!(deal_episodes(2, &['x', 'y'], &mut a, shard(1)), vec![(0, 'x'), (1, 'y')]);
+        assert_eq!(deal_episodes(2, &['x', 'y'], &mut a, shard(1)), vec![(1, 'x')]);
+        assert_eq!(a, 8);
+        assert_eq!(deal_episodes(2, &['x', 'y'], &mut b, None).len(), 4);
     }
 
     #[test]

@@ -19,7 +19,7 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::bench::approach::{approach, ApproachOptions, Predictor};
-use crate::bench::plan::{balance, mine, Seeds, Shard};
+use crate::bench::plan::{balance, deal_episodes, mine, Seeds, Shard};
 use crate::bench::units::{episode_unit, network, Code, Stored};
 use crate::bench::Hooks;
 use crate::cache::Cache;
@@ -195,13 +195,7 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
         let name = setup.name();
         let poses = test_poses(cfg, &name, opts.poses, opts.seed, *margin);
         for &s in seeds {
-            let jobs: Vec<(usize, Method)> = (0..opts.poses)
-                .flat_map(|p| methods.iter().map(move |&m| (p, m)))
-                .enumerate()
-                .filter(|(k, _)| mine(opts.shard, (index + k) % n))
-                .map(|(_, j)| j)
-                .collect();
-            index += opts.poses * methods.len();
+            let jobs = deal_episodes(opts.poses, &methods, &mut index, opts.shard);
             if jobs.is_empty() {
                 continue;
             }

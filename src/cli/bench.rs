@@ -185,7 +185,8 @@ fn summary(p: &Provenance, findings: &[crate::report::Finding]) {
 pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let cache = open_cache(a.common.apply(&mut cfg)?, &a.out, merge, a.shard)?;
-    let mut started = Provenance::new(&cfg, a.common.seed, &a.common.seeds()?.0);
+    let seeds = a.common.seeds()?;
+    let mut started = Provenance::new(&cfg, a.common.seed, &seeds.0);
     started.smoke = a.common.quick;
     let poses = if a.common.quick { a.poses.min(2) } else { a.poses };
     let objects = match (&a.objects, a.object_files.is_empty()) {
@@ -202,7 +203,7 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Resul
         object_files: a.object_files.clone(),
         poses,
         seed: a.common.seed,
-        seeds: a.common.seeds()?,
+        seeds,
         methods,
         mc_samples: 50,
         shard: a.shard,
@@ -264,14 +265,15 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
     use crate::bench::imitation::{self, ImitationOptions};
     let t0 = Instant::now();
     let cache = open_cache(a.common.apply(&mut cfg)?, &a.out, merge, a.shard)?;
-    let mut started = Provenance::new(&cfg, a.common.seed, &a.common.seeds()?.0);
+    let seeds = a.common.seeds()?;
+    let mut started = Provenance::new(&cfg, a.common.seed, &seeds.0);
     started.smoke = a.common.quick;
     let poses = if a.common.quick { a.poses.min(3) } else { a.poses };
     let opts = ImitationOptions {
         tasks: a.tasks.clone().unwrap_or_else(crate::tasks::names),
         poses,
         seed: a.common.seed,
-        seeds: a.common.seeds()?,
+        seeds,
         methods: vec![],
         demos: a.demos.clone().unwrap_or_else(super::tasks::default_demo_dir),
         record: a.record.clone(),

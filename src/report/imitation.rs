@@ -12,7 +12,7 @@ use crate::bench::imitation::{Episode, ImitationRun, NetErrors};
 use crate::error::Result;
 use crate::estimate::wilson95;
 use crate::report::paper::{self, ImitationRow, Named, PaperTable};
-use crate::report::stats::{compare_success, Comparison, Pair};
+use crate::report::stats::{compare_success, sample_sd, Comparison, Pair};
 use crate::report::{fmt0, fmt1, Document, Finding, Provenance, Table};
 
 /// One training seed's success per task and its average.
@@ -79,18 +79,6 @@ pub struct PaperRow {
     pub average: f64,
 }
 
-fn mean_sd(v: &[f64]) -> (f64, f64) {
-    if v.is_empty() {
-        return (f64::NAN, f64::NAN);
-    }
-    let m = v.iter().sum::<f64>() / v.len() as f64;
-    if v.len() < 2 {
-        return (m, 0.0);
-    }
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64;
-    (m, var.sqrt())
-}
-
 fn pct(eps: &[&Episode]) -> f64 {
     if eps.is_empty() {
         f64::NAN
@@ -118,10 +106,10 @@ fn method_row(name: &str, episodes: &[Episode], tasks: &[String], seeds: &[u64])
         let (lo, hi) = wilson95(k, all.len());
         success_pct.insert(t.clone(), pct(&all));
         wilson95_pct.insert(t.clone(), (100.0 * lo, 100.0 * hi));
-        seed_sd_pct.insert(t.clone(), mean_sd(&per_seed.iter().map(|r| r.success_pct[t]).collect::<Vec<_>>()).1);
+        seed_sd_pct.insert(t.clone(), sample_sd(&per_seed.iter().map(|r| r.success_pct[t]).collect::<Vec<_>>()));
     }
     let average = success_pct.values().sum::<f64>() / tasks.len().max(1) as f64;
-    let average_seed_sd = mean_sd(&per_seed.iter().map(|r| r.average).collect::<Vec<_>>()).1;
+    let average_seed_sd = sample_sd(&per_seed.iter().map(|r| r.average).collect::<Vec<_>>());
     MethodRow { name: name.to_string(), success_pct, wilson95_pct, seed_sd_pct, average, average_seed_sd, per_seed }
 }
 

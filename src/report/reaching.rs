@@ -11,7 +11,7 @@ use crate::bench::reaching::{Episode, ObjectInfo, ReachingRun};
 use crate::error::Result;
 use crate::estimate::Summary;
 use crate::report::paper::{self, Named};
-use crate::report::stats::{compare_noninferior, compare_values, Comparison, Pair};
+use crate::report::stats::{compare_noninferior, compare_values, sample_sd, Comparison, Pair};
 use crate::report::{fmt1, Document, Finding, Provenance, Table};
 
 /// Mean / min / max.
@@ -111,14 +111,6 @@ pub struct ReachingReport {
     pub episodes: Vec<Episode>,
 }
 
-fn sd(v: &[f64]) -> f64 {
-    if v.len() < 2 {
-        return 0.0;
-    }
-    let m = v.iter().sum::<f64>() / v.len() as f64;
-    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
-}
-
 /// Table I for one method over `episodes` (one seed's): per object over its poses, then
 /// averaged over objects.
 fn seed_row(episodes: &[&Episode], objects: &[String], method: &str, seed: u64) -> SeedRow {
@@ -154,8 +146,8 @@ pub fn table(episodes: &[Episode], objects: &[String], methods: &[String], seeds
                 pos_mm: pick(|r| r.pos_mm),
                 ori_deg: pick(|r| r.ori_deg),
                 hpos_mm: pick(|r| r.hpos_mm),
-                pos_mean_seed_sd: sd(&per_seed.iter().map(|r| r.pos_mm.mean).collect::<Vec<_>>()),
-                ori_mean_seed_sd: sd(&per_seed.iter().map(|r| r.ori_deg.mean).collect::<Vec<_>>()),
+                pos_mean_seed_sd: sample_sd(&per_seed.iter().map(|r| r.pos_mm.mean).collect::<Vec<_>>()),
+                ori_mean_seed_sd: sample_sd(&per_seed.iter().map(|r| r.ori_deg.mean).collect::<Vec<_>>()),
                 per_seed,
             }
         })
@@ -333,6 +325,11 @@ pub fn report(run: &ReachingRun, provenance: Provenance) -> Result<ReachingRepor
     })
 }
 
+/// Table I's six figures in the paper's order: position and orientation mean, min, max.
+fn table_one_cells(pos: &Mmm, ori: &Mmm) -> Vec<String> {
+    [pos.mean, ori.mean, pos.min, ori.min, pos.max, ori.max].map(fmt1).to_vec()
+}
+
 fn document(r: &ReachingReport) -> Result<Document> {
     let multi = r.seeds.len() > 1;
     let source = paper::table1()?.source;
@@ -384,15 +381,7 @@ fn document(r: &ReachingReport) -> Result<Document> {
             pv(&|p| p.ori_deg.max),
             fmt1(m.hpos_mm.mean),
         ]);
-        tex.push(vec![
-            m.name.clone(),
-            fmt1(m.pos_mm.mean),
-            fmt1(m.ori_deg.mean),
-            fmt1(m.pos_mm.min),
-            fmt1(m.ori_deg.min),
-            fmt1(m.pos_mm.max),
-            fmt1(m.ori_deg.max),
-        ]);
+        tex.push([vec![m.name.clone()], table_one_cells(&m.pos_mm, &m.ori_deg)].concat());
     }
     let tex_head = " & \\multicolumn{2}{c}{Mean Error} & \\multicolumn{2}{c}{Min Error} & \\multicolumn{2}{c}{Max Error}\\\\\n\\cmidrule(lr){2-3} \\cmidrule(lr){4-5} \\cmidrule(lr){6-7}\nEstimation Method & Pos & Ori & Pos & Ori & Pos & Ori \\\\\n";
     let mut sections = Vec::new();
@@ -400,16 +389,7 @@ fn document(r: &ReachingReport) -> Result<Document> {
         let mut t = Table::new(["Method", "seed", "Pos mean", "Ori mean", "Pos min", "Ori min", "Pos max", "Ori max"]);
         for m in &r.methods {
             for s in &m.per_seed {
-                t.push(vec![
-                    m.name.clone(),
-                    s.seed.to_string(),
-                    fmt1(s.pos_mm.mean),
-                    fmt1(s.ori_deg.mean),
-                    fmt1(s.pos_mm.min),
-                    fmt1(s.ori_deg.min),
-                    fmt1(s.pos_mm.max),
-                    fmt1(s.ori_deg.max),
-                ]);
+                t.push([vec![m.name.clone(), s.seed.to_string()], table_one_cells(&s.pos_mm, &s.ori_deg)].concat());
             }
         }
         sections.push(("Per training seed".to_string(), t.markdown()));

@@ -18,6 +18,16 @@ pub const ALPHA: f64 = 0.05;
 /// Bootstrap resamples of every interval.
 pub const BOOTSTRAP: usize = 4000;
 
+/// Sample standard deviation (n − 1 in the denominator); 0 for fewer than two values (one
+/// training seed has no spread).
+pub fn sample_sd(v: &[f64]) -> f64 {
+    if v.len() < 2 {
+        return 0.0;
+    }
+    let m = v.iter().sum::<f64>() / v.len() as f64;
+    (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (v.len() - 1) as f64).sqrt()
+}
+
 /// ln C(n, k).
 fn ln_choose(n: u64, k: u64) -> f64 {
     fn ln_fact(n: u64) -> f64 {
@@ -124,14 +134,18 @@ pub fn sign_flip_p(pairs: &[Pair], resamples: usize, seed: u64) -> f64 {
             pairs.iter().enumerate().map(|(i, p)| if mask(i) { Pair { a: p.b, b: p.a, ..*p } } else { *p }).collect();
         stratified_mean_difference(&v).abs()
     };
-    let live: Vec<usize> = (0..pairs.len()).filter(|&i| pairs[i].a != pairs[i].b).collect();
-    if live.len() <= 16 {
-        let total = 1usize << live.len();
-        let hits = (0..total)
-            .filter(|&m| {
-                flip(&|i| live.iter().position(|&j| j == i).is_some_and(|k| m >> k & 1 == 1)) >= observed - eps
-            })
-            .count();
+    // Pairs with no difference do not change under a flip: enumerate the others' signs only.
+    let mut bit = vec![None; pairs.len()];
+    let mut live = 0usize;
+    for (i, p) in pairs.iter().enumerate() {
+        if p.a != p.b {
+            bit[i] = Some(live);
+            live += 1;
+        }
+    }
+    if live <= 16 {
+        let total = 1usize << live;
+        let hits = (0..total).filter(|&m| flip(&|i| bit[i].is_some_and(|k| m >> k & 1 == 1)) >= observed - eps).count();
         return hits as f64 / total as f64;
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -160,7 +174,7 @@ impl Verdict {
     /// Decides a directional claim from a two-sided p-value and the effect's sign
     /// (`claimed_positive`: the claim is that the effect is > 0).
     pub fn decide(p: f64, effect: f64, claimed_positive: bool) -> Verdict {
-        if !(p < ALPHA) || effect == 0.0 || !effect.is_finite() {
+        if p.is_nan() || p >= ALPHA || effect == 0.0 || !effect.is_finite() {
             Verdict::Inconclusive
         } else if (effect > 0.0) == claimed_positive {
             Verdict::Holds
@@ -293,6 +307,13 @@ mod tests {
         // Differences 1, 2, 3, −1: |mean| ≥ 1.25 for 6 of 16 sign patterns (enumerated by hand).
         let q = pairs(&[(0, 0, 0.0, 1.0), (0, 0, 0.0, 2.0), (0, 0, 0.0, 3.0), (0, 0, 1.0, 0.0)]);
         assert!((sign_flip_p(&q, 0, 1) - 6.0 / 16.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn sample_sd_matches_hand_values() {
+        // 2, 4, 4, 4, 5, 5, 7, 9: Σ(x − 5)² = 32, / 7.
+        assert!((sample_sd(&[2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0]) - (32.0f64 / 7.0).sqrt()).abs() < 1e-12);
+        assert_eq!(sample_sd(&[3.0]), 0.0);
     }
 
     #[test]
