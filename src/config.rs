@@ -16,6 +16,45 @@ use crate::learn::train::TrainConfig;
 use crate::sim::ik::IkOptions;
 use crate::sim::settings::{CameraConfig, MotionConfig, SimConfig, TaskSpace, WorldSettings};
 
+// The defaults of collection and training live here, outside the code that every cache unit
+// fingerprints: a unit's key already hashes the values of its configuration section, so a new
+// default invalidates exactly the units whose settings it changes (a dataset's own `collect`
+// fields, a network's `train` section), and leaves the rest reusable.
+
+impl Default for CollectConfig {
+    fn default() -> Self {
+        CollectConfig {
+            trajectories_d: 50,
+            trajectories_e: 50,
+            d_start_yaw_deg: 45.0,
+            d_target_pos: 0.05,
+            d_target_yaw_deg: 5.0,
+            e_start_pos: 0.06,
+            e_start_yaw_deg: 30.0,
+            e_target_pos: 0.02,
+            e_target_yaw_deg: 20.0,
+            e_moves: 1,
+        }
+    }
+}
+
+impl Default for TrainConfig {
+    fn default() -> Self {
+        TrainConfig {
+            net: Default::default(),
+            adam: Default::default(),
+            batch_size: 32,
+            max_epochs: 30,
+            patience: 6,
+            lr_patience: 2,
+            smoothing: 1.0,
+            val_fraction: 0.2,
+            jitter: 0.1,
+            predicted: Default::default(),
+        }
+    }
+}
+
 /// The whole configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]

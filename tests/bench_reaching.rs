@@ -26,6 +26,7 @@ fn quick_reaching_bench_writes_every_method() {
         methods: Method::all().to_vec(),
         mc_samples: 10,
         shard: None,
+        pose_range: Default::default(),
     };
     let cache = Cache::new(dir.path().join("cache"));
     let r = run(&cfg, &opts, &cache, &Hooks::silent()).unwrap().expect("no shard: a whole run");

@@ -4,14 +4,16 @@
 //! task, a start 2 cm off the bottleneck fails the high-precision tasks, a slow push does not
 //! drive the nail); episodes are deterministic; bad input gives clear errors.
 
+use std::f64::consts::FRAC_PI_4;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
 use c2f::config::Config;
 use c2f::tasks::demo::Demo;
-use c2f::tasks::env::TaskEnv;
+use c2f::tasks::env::{ObjectPose, TaskEnv};
 use c2f::tasks::episode::{self, EpisodeOptions, EpisodeStart};
+use c2f::tasks::poses::PoseRange;
 use c2f::tasks::{self, Task};
 
 const SEED: u64 = 0;
@@ -23,6 +25,13 @@ fn demo_dir() -> PathBuf {
 fn demo(task: &dyn Task) -> Demo {
     Demo::load(&demo_dir().join(format!("{}.yaml", task.name())), Some(task.name()), &Config::default().world())
         .unwrap_or_else(|e| panic!("{}: {e}", task.name()))
+}
+
+/// `n` test poses of `task` over the whole task space (impossible draws redrawn).
+fn test_poses(task: &'static dyn Task, d: &Demo, n: usize, seed: u64) -> Vec<ObjectPose> {
+    let cfg = Config::default();
+    let mut env = TaskEnv::new(task, &cfg.world()).unwrap();
+    episode::sample_object_poses(&mut env, d, &cfg.task_space, n, seed, PoseRange::Full).unwrap().poses
 }
 
 fn c2f() -> Command {
@@ -58,7 +67,7 @@ fn oracle_succeeds_on_19_of_20_poses_for_every_task() {
     let mut failed = Vec::new();
     for task in tasks::registry().iter().copied() {
         let d = demo(task);
-        let poses = episode::sample_object_poses(task, &cfg.task_space, 20, SEED).unwrap();
+        let poses = test_poses(task, &d, 20, SEED);
         let t0 = Instant::now();
         let rep = episode::evaluate(task, &d, &cfg.world(), &poses, EpisodeStart::Oracle, &opts).unwrap();
         eprintln!(
@@ -79,12 +88,47 @@ fn oracle_succeeds_on_19_of_20_poses_for_every_task() {
 }
 
 #[test]
+fn test_poses_span_the_whole_task_space_and_the_inset_range_does_not() {
+    // 100 poses per task over the whole 40 × 40 cm task space and ±45° of yaw: each extreme
+    // within 3 cm (4.5°) of its bound, whatever was redrawn; the old inset range stays inside
+    // the task space shrunk by the task's footprint.
+    let cfg = Config::default();
+    let ts = &cfg.task_space;
+    for task in tasks::registry().iter().copied() {
+        let d = demo(task);
+        let mut env = TaskEnv::new(task, &cfg.world()).unwrap();
+        let full = episode::sample_object_poses(&mut env, &d, ts, 100, SEED, PoseRange::Full).unwrap();
+        let span = |ps: &[ObjectPose], f: &dyn Fn(&ObjectPose) -> f64| {
+            ps.iter().map(f).fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)))
+        };
+        let half = ts.size / 2.0;
+        let (x, y, yaw) = (
+            span(&full.poses, &|p| p.x - ts.center_x),
+            span(&full.poses, &|p| p.y - ts.center_y),
+            span(&full.poses, &|p| p.yaw),
+        );
+        let name = task.name();
+        eprintln!("{name}: x {x:.3?} y {y:.3?} yaw {yaw:.3?}, redrawn {:?}", full.redrawn);
+        for (axis, (lo, hi), b, tol) in [("x", x, half, 0.03), ("y", y, half, 0.03), ("yaw", yaw, FRAC_PI_4, 0.08)] {
+            assert!(lo >= -b - 1e-9 && hi <= b + 1e-9, "{name}: {axis} outside its range: [{lo}, {hi}]");
+            assert!(lo < -b + tol && hi > b - tol, "{name}: {axis} spans only [{lo:.3}, {hi:.3}] of ±{b:.3}");
+        }
+        let inset = episode::sample_object_poses(&mut env, &d, ts, 100, SEED, PoseRange::Inset).unwrap();
+        let h = half - task.spec().footprint;
+        assert!(inset
+            .poses
+            .iter()
+            .all(|p| (p.x - ts.center_x).abs() <= h + 1e-9 && (p.y - ts.center_y).abs() <= h + 1e-9));
+    }
+}
+
+#[test]
 fn noop_episode_fails_every_task() {
     let cfg = Config::default();
     let opts = EpisodeOptions::default();
     for task in tasks::registry().iter().copied() {
         let d = demo(task).noop();
-        let poses = episode::sample_object_poses(task, &cfg.task_space, 5, SEED).unwrap();
+        let poses = test_poses(task, &d, 5, SEED);
         let rep = episode::evaluate(task, &d, &cfg.world(), &poses, EpisodeStart::Oracle, &opts).unwrap();
         assert_eq!(rep.successes(), 0, "{}: the no-op episode succeeded", task.name());
         assert!(rep.results.iter().all(|(_, o)| o.reason.is_some()), "{}: failures must say why", task.name());
@@ -102,7 +146,7 @@ fn offset_start_fails_the_high_precision_tasks() {
     }
     for task in high {
         let d = demo(task);
-        let poses = episode::sample_object_poses(task, &cfg.task_space, 3, SEED).unwrap();
+        let poses = test_poses(task, &d, 3, SEED);
         for off in [[0.02, 0.0, 0.0], [-0.02, 0.0, 0.0], [0.0, 0.02, 0.0], [0.0, -0.02, 0.0]] {
             let rep = episode::evaluate(task, &d, &cfg.world(), &poses, EpisodeStart::Offset(off), &opts).unwrap();
             assert_eq!(rep.successes(), 0, "{}: a start offset by {off:?} succeeded", task.name());
@@ -126,7 +170,7 @@ fn hammer_needs_a_strike_not_a_slow_push() {
             [q; 4]
         })
         .collect();
-    let poses = episode::sample_object_poses(task, &cfg.task_space, 4, SEED).unwrap();
+    let poses = test_poses(task, &d, 4, SEED);
     let opts = EpisodeOptions::default();
     let fast = episode::evaluate(task, &d, &cfg.world(), &poses, EpisodeStart::Oracle, &opts).unwrap();
     let rep = episode::evaluate(task, &slow, &cfg.world(), &poses, EpisodeStart::Oracle, &opts).unwrap();
@@ -144,8 +188,8 @@ fn episodes_are_deterministic_for_every_task() {
     for task in tasks::registry().iter().copied() {
         let name = task.name();
         let d = demo(task);
-        let poses = episode::sample_object_poses(task, &cfg.task_space, 2, 5).unwrap();
-        assert_eq!(poses, episode::sample_object_poses(task, &cfg.task_space, 2, 5).unwrap());
+        let poses = test_poses(task, &d, 2, 5);
+        assert_eq!(poses, test_poses(task, &d, 2, 5));
         let a = episode::evaluate(task, &d, &cfg.world(), &poses, EpisodeStart::Oracle, &opts).unwrap();
         let b = episode::evaluate(task, &d, &cfg.world(), &poses, EpisodeStart::Oracle, &opts).unwrap();
         // The whole outcome: verdict, reason, every measurement, the steps taken.

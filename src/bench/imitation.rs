@@ -24,7 +24,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::bench::approach::{approach, correct, ApproachOptions, Predictor};
 use crate::bench::plan::{balance, deal_episodes, mine, Seeds, Shard};
-use crate::bench::units::{episode_unit, network, Code, Stored};
+use crate::bench::units::{at_h, episode_unit, network, AtH, Code, Stored};
 use crate::bench::Hooks;
 use crate::cache::{Cache, Unit};
 use crate::config::Config;
@@ -37,6 +37,7 @@ use crate::sim::{Camera, Image, World};
 use crate::tasks::demo::Demo;
 use crate::tasks::env::{ObjectPose, TaskEnv};
 use crate::tasks::episode::{check_demo, finish_episode, sample_object_poses, EpisodeOptions};
+use crate::tasks::poses::{DrawnPoses, PoseRange};
 use crate::tasks::setup::TaskSetup;
 
 /// The methods of Table II, plus the Oracle row.
@@ -118,6 +119,8 @@ pub struct ImitationOptions {
     pub record: Option<PathBuf>,
     /// Run only this share of the units (into the cache), write no tables.
     pub shard: Option<Shard>,
+    /// Where the object poses are drawn from (the whole task space by default).
+    pub pose_range: PoseRange,
 }
 
 /// One rollout.
@@ -151,6 +154,10 @@ pub struct Episode {
     pub metrics: Vec<(String, f64)>,
     /// Control steps of the approach.
     pub approach_steps: usize,
+    /// For the "+ Correction" methods: the horizontal (mm) and yaw (°) error at h before g's
+    /// correction, i.e. where f's approach ended.
+    #[serde(default)]
+    pub before_correction: Option<[f64; 2]>,
 }
 
 /// Validation errors of one task's f and g for one training seed.
@@ -164,6 +171,8 @@ pub struct NetErrors {
     pub f: [f64; 3],
     /// g's.
     pub g: [f64; 3],
+    /// Both on the same held-out views at the bottleneck height.
+    pub at_h: AtH,
 }
 
 /// Everything a finished run measured (the report layer turns it into tables).
@@ -183,6 +192,10 @@ pub struct ImitationRun {
     pub networks: Vec<NetErrors>,
     /// Every rollout: task by task, seed by seed, pose by pose, method by method.
     pub episodes: Vec<Episode>,
+    /// Where the poses were drawn from, and each task's redrawn (impossible) poses.
+    pub pose_range: PoseRange,
+    /// Per task (in order): the redrawn poses by reason.
+    pub redrawn: Vec<Vec<(String, usize)>>,
     /// Wall time per stage (collect, train, evaluate), s.
     pub stages: Vec<(String, f64)>,
 }
@@ -198,24 +211,26 @@ fn val_mm_deg(t: &Trained) -> [f64; 3] {
 }
 
 /// Checks the selection and loads and checks every task's demo (against its scene, the arm's
-/// speed limits) before any work starts.
-fn prepare(cfg: &Config, opts: &ImitationOptions) -> Result<Vec<TaskSetup>> {
+/// speed limits) and draws its test poses before any work starts.
+fn prepare(cfg: &Config, opts: &ImitationOptions) -> Result<Vec<(TaskSetup, DrawnPoses)>> {
     if opts.poses == 0 {
         return Err(Error::Invalid("--poses must be at least 1".into()));
     }
     if opts.seeds.0.is_empty() {
         return Err(Error::Invalid("at least one training seed is needed (--seeds)".into()));
     }
-    let mut setups: Vec<TaskSetup> = Vec::new();
+    let mut setups: Vec<(TaskSetup, DrawnPoses)> = Vec::new();
     for name in &opts.tasks {
         let task = crate::tasks::find(name)?;
-        if setups.iter().any(|s| s.task.name() == task.name()) {
+        if setups.iter().any(|(s, _)| s.task.name() == task.name()) {
             return Err(Error::Invalid(format!("--tasks lists '{name}' twice; list each task once")));
         }
         let demo_path = opts.demos.join(format!("{name}.yaml"));
         let demo = Demo::load(&demo_path, Some(name), &cfg.world())?;
-        check_demo(&mut TaskEnv::new(task, &cfg.world())?, &demo)?;
-        setups.push(TaskSetup::new(task, demo, &demo_path));
+        let mut env = TaskEnv::new(task, &cfg.world())?;
+        check_demo(&mut env, &demo)?;
+        let poses = sample_object_poses(&mut env, &demo, &cfg.task_space, opts.poses, opts.seed, opts.pose_range)?;
+        setups.push((TaskSetup::new(task, demo, &demo_path), poses));
     }
     Ok(setups)
 }
@@ -224,7 +239,8 @@ fn prepare(cfg: &Config, opts: &ImitationOptions) -> Result<Vec<TaskSetup>> {
 /// built or read from `cache`. Returns the measurements, or `None` for a shard (its units are in
 /// the cache; a run without `--shard` or `c2f merge` writes the tables).
 pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) -> Result<Option<ImitationRun>> {
-    let setups = prepare(cfg, opts)?;
+    let prepared = prepare(cfg, opts)?;
+    let setups: Vec<&TaskSetup> = prepared.iter().map(|(s, _)| s).collect();
     let code = Code::built();
     let methods = if opts.methods.is_empty() { ImMethod::ALL.to_vec() } else { opts.methods.clone() };
     let seeds = &opts.seeds.0;
@@ -246,7 +262,7 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
     let mut ready = std::collections::HashMap::new();
     for (k, &(ti, s, role)) in training.iter().enumerate() {
         if mine(opts.shard, owner[k]) {
-            let (t, u, (tc, tt)) = network(cache, code, &setups[ti], cfg, role, s, hooks)?;
+            let (t, u, (tc, tt)) = network(cache, code, setups[ti], cfg, role, s, hooks)?;
             t_collect += tc;
             t_train += tt;
             ready.insert((ti, s, role), (t, u));
@@ -256,9 +272,9 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
     let mut episodes = Vec::new();
     let mut networks = Vec::new();
     let mut index = 0usize;
-    for (ti, setup) in setups.iter().enumerate() {
+    for (ti, (setup, drawn)) in prepared.iter().enumerate() {
         let name = setup.task.name();
-        let objects = sample_object_poses(setup.task, &cfg.task_space, opts.poses, opts.seed)?;
+        let objects = &drawn.poses;
         for &s in seeds {
             let jobs = deal_episodes(opts.poses, &methods, &mut index, opts.shard);
             if jobs.is_empty() {
@@ -277,7 +293,8 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
             };
             let (f, fu) = net("f")?;
             let (g, gu) = net("g")?;
-            networks.push(NetErrors { task: name.into(), seed: s, f: val_mm_deg(&f), g: val_mm_deg(&g) });
+            let at_h = at_h(cache, code, setup, cfg, s, (&f, &fu), (&g, &gu))?;
+            networks.push(NetErrors { task: name.into(), seed: s, f: val_mm_deg(&f), g: val_mm_deg(&g), at_h });
             let nets = Nets { f, g, keys: [fu, gu] };
             (hooks.stage)(&format!("{name}: {} episodes (seed {s})", jobs.len()));
             let t = Instant::now();
@@ -348,6 +365,8 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
     Ok(Some(ImitationRun {
         tasks: setups.iter().map(|s| s.task.name().to_string()).collect(),
         poses: opts.poses,
+        pose_range: opts.pose_range,
+        redrawn: prepared.iter().map(|(_, d)| d.redrawn.clone()).collect(),
         seed: opts.seed,
         seeds: seeds.clone(),
         methods,
@@ -403,11 +422,14 @@ fn run_one(
         start,
         height: truth.translation.z,
         max_steps: (60.0 * cfg.sim.control_hz) as usize,
-        bounds: ApproachOptions::bounds_around(ts, 0.1),
+        bounds: ApproachOptions::bounds_around(ts, crate::tasks::poses::APPROACH_MARGIN),
     };
     let a = approach(&mut env.world, cam, &f, est.as_mut(), &aopt, &mut rng)?;
     snap(&mut env.world, cam, &mut third, "approach")?;
+    let mut before_correction = None;
     if m.corrected() {
+        let (_, h_mm, deg) = reach_error(&xyz_yaw(&env.world.tcp_pose()), &tp);
+        before_correction = Some([h_mm, deg]);
         let g = Predictor { trained: &nets.g, mc_samples: MC_SAMPLES };
         correct(&mut env.world, cam, &g, truth.translation.z)?;
         snap(&mut env.world, cam, &mut third, "correction")?;
@@ -439,6 +461,7 @@ fn run_one(
         reason,
         metrics: outcome.metrics,
         approach_steps: a.steps,
+        before_correction,
     })
 }
 

@@ -1,8 +1,8 @@
 //! `bench reaching`: the paper's target-reaching experiment (§IV-B, Table I) in simulation.
 //!
 //! Per object: f is trained on D (cached), 5 test poses are drawn (seeded; object position
-//! uniform over the task space, yaw uniform within ±45° of the training pose; the same poses for
-//! every method), and each of the eleven estimators runs its own approach from 50 cm above the
+//! uniform over the whole task space, yaw uniform within ±45° of the training pose, impossible
+//! poses redrawn: [`crate::tasks::poses`]; the same poses for every method), and each of the eleven estimators runs its own approach from 50 cm above the
 //! task-space centre (start yaw = the bottleneck's training yaw) down to the bottleneck height.
 //! The error is measured between the final (settled) tcp pose and the true bottleneck:
 //! position = 3-D distance in mm (its horizontal part is reported too), orientation = yaw
@@ -13,7 +13,7 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -29,7 +29,9 @@ use crate::estimate::{Method, Pose2, Sigma3};
 use crate::hash::sub_seed;
 use crate::learn::train::Trained;
 use crate::sim::pose::{reach_error, vertical, xyz_yaw, yaw_of, Pose};
+use crate::sim::settings::TaskSpace;
 use crate::sim::{Camera, World};
+use crate::tasks::poses::{self, DrawnPoses, PoseRange};
 use crate::tasks::reach::{self, ReachObject};
 use crate::tasks::setup::{ReachSetup, Setup};
 
@@ -52,6 +54,8 @@ pub struct ReachingOptions {
     pub mc_samples: usize,
     /// Run only this share of the units (into the cache), write no tables.
     pub shard: Option<Shard>,
+    /// Where the object poses are drawn from (the whole task space by default).
+    pub pose_range: PoseRange,
 }
 
 /// One approach.
@@ -115,28 +119,50 @@ pub struct ReachingRun {
     pub object_info: Vec<ObjectInfo>,
     /// Every approach: object by object, seed by seed, pose by pose, method by method.
     pub episodes: Vec<Episode>,
+    /// Where the poses were drawn from.
+    pub pose_range: PoseRange,
+    /// Per object (in order): the redrawn (impossible) poses by reason.
+    pub redrawn: Vec<Vec<(String, usize)>>,
     /// Wall time per stage (collect, train, evaluate), s.
     pub stages: Vec<(String, f64)>,
 }
 
-/// Seeded test poses of one object: (x, y, yaw) over the task space, yaw ±45° of training.
-pub fn test_poses(cfg: &Config, name: &str, n: usize, seed: u64, margin: f64) -> Vec<[f64; 3]> {
-    let ts = &cfg.task_space;
-    let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(seed, name) ^ 0x7E57);
-    let h = (ts.size / 2.0 - margin).max(0.0);
-    (0..n)
-        .map(|_| {
-            [
-                ts.center_x + if h > 0.0 { rng.gen_range(-h..=h) } else { 0.0 },
-                ts.center_y + if h > 0.0 { rng.gen_range(-h..=h) } else { 0.0 },
-                rng.gen_range(-45f64.to_radians()..=45f64.to_radians()),
-            ]
-        })
-        .collect()
+/// Seeded test poses of one object (the same for every method and training seed), drawn over
+/// `range` of the task space with yaw ±45° of training; impossible poses redrawn and counted
+/// ([`poses`]). `world` holds the object; `b_obj` is its bottleneck in the object frame.
+#[allow(clippy::too_many_arguments)]
+pub fn test_poses(
+    world: &mut World,
+    ts: &TaskSpace,
+    name: &str,
+    n: usize,
+    seed: u64,
+    range: PoseRange,
+    footprint: f64,
+    b_obj: &Pose,
+) -> Result<DrawnPoses> {
+    let mut rng = poses::rng_for(seed, name);
+    poses::draw(&mut rng, ts, range.half_width(ts, footprint), n, &format!("object '{name}'"), |p| {
+        if let Err(e) = reach::set_object_pose(world, p.x, p.y, p.yaw) {
+            return Some(e.to_string());
+        }
+        let b = match reach::object_pose(world) {
+            Ok(o) => o * b_obj,
+            Err(e) => return Some(e.to_string()),
+        };
+        poses::impossible(world, ts, p, footprint, &b, &[])
+    })
 }
 
-/// Checks the selection and loads every object before any work starts.
-fn prepare(cfg: &Config, opts: &ReachingOptions, cache: &Cache) -> Result<Vec<(ReachSetup, Pose, f64)>> {
+/// What one object needs: its setup, its bottleneck in the object frame, its test poses.
+struct Prepared {
+    setup: ReachSetup,
+    b_obj: Pose,
+    drawn: DrawnPoses,
+}
+
+/// Checks the selection, loads every object and draws its test poses before any work starts.
+fn prepare(cfg: &Config, opts: &ReachingOptions, cache: &Cache) -> Result<Vec<Prepared>> {
     if opts.poses == 0 {
         return Err(Error::Invalid("--poses must be at least 1".into()));
     }
@@ -150,18 +176,19 @@ fn prepare(cfg: &Config, opts: &ReachingOptions, cache: &Cache) -> Result<Vec<(R
     if objects.is_empty() {
         return Err(Error::Invalid("no objects to run; pass --objects or --object".into()));
     }
-    let mut out: Vec<(ReachSetup, Pose, f64)> = Vec::new();
+    let mut out: Vec<Prepared> = Vec::new();
     for obj in objects {
         let name = obj.name().to_string();
-        if out.iter().any(|(s, _, _)| s.name() == name) {
+        if out.iter().any(|p| p.setup.name() == name) {
             return Err(Error::Invalid(format!("object '{name}' is selected twice; list each object once")));
         }
-        let w = obj.load(&cfg.world())?;
+        let mut w = obj.load(&cfg.world())?;
         reach::check_size(&name, &reach::extent(&w)?, &cfg.task_space)?;
         let setup = ReachSetup::new(obj, &cfg.world(), sub_seed(opts.seed, &name))?;
         let b_obj = reach::object_pose(&w)?.inverse() * setup.bottleneck();
         let margin = reach::footprint(&w).map(|f| f.radius()).unwrap_or(0.0);
-        out.push((setup, b_obj, margin));
+        let drawn = test_poses(&mut w, &cfg.task_space, &name, opts.poses, opts.seed, opts.pose_range, margin, &b_obj)?;
+        out.push(Prepared { setup, b_obj, drawn });
     }
     Ok(out)
 }
@@ -181,7 +208,7 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
     let mut ready = std::collections::HashMap::new();
     for (k, &(o, s)) in training.iter().enumerate() {
         if mine(opts.shard, owner[k]) {
-            let (t, u, (tc, tt)) = network(cache, code, &setups[o].0, cfg, "f", s, hooks)?;
+            let (t, u, (tc, tt)) = network(cache, code, &setups[o].setup, cfg, "f", s, hooks)?;
             t_collect += tc;
             t_train += tt;
             ready.insert((o, s), (t, u));
@@ -191,9 +218,9 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
     let mut episodes = Vec::new();
     let mut infos = Vec::new();
     let mut index = 0usize;
-    for (o, (setup, b_obj, margin)) in setups.iter().enumerate() {
+    for (o, Prepared { setup, b_obj, drawn }) in setups.iter().enumerate() {
         let name = setup.name();
-        let poses = test_poses(cfg, &name, opts.poses, opts.seed, *margin);
+        let poses: Vec<[f64; 3]> = drawn.poses.iter().map(|p| [p.x, p.y, p.yaw]).collect();
         for &s in seeds {
             let jobs = deal_episodes(opts.poses, &methods, &mut index, opts.shard);
             if jobs.is_empty() {
@@ -263,8 +290,10 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
         return Ok(None);
     }
     Ok(Some(ReachingRun {
-        objects: setups.iter().map(|(s, _, _)| s.name()).collect(),
+        objects: setups.iter().map(|p| p.setup.name()).collect(),
         poses: opts.poses,
+        pose_range: opts.pose_range,
+        redrawn: setups.iter().map(|p| p.drawn.redrawn.clone()).collect(),
         seed: opts.seed,
         seeds: seeds.clone(),
         methods,
@@ -308,7 +337,7 @@ fn run_episode(cfg: &Config, job: &Job, mc_samples: usize, world: &mut World, ca
         start,
         height: truth.translation.z,
         max_steps: (60.0 * cfg.sim.control_hz) as usize,
-        bounds: ApproachOptions::bounds_around(ts, 0.1),
+        bounds: ApproachOptions::bounds_around(ts, crate::tasks::poses::APPROACH_MARGIN),
     };
     let r = approach(world, cam, &predictor, est.as_mut(), &opt, &mut rng)?;
     let f = xyz_yaw(&r.tcp);

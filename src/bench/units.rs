@@ -37,6 +37,7 @@ pub const SIM_CODE: &[&str] = &[
     "src/tasks/demo.rs",
     "src/tasks/env.rs",
     "src/tasks/episode.rs",
+    "src/tasks/poses.rs",
     "src/tasks/script.rs",
     "src/tasks/setup.rs",
 ];
@@ -104,13 +105,14 @@ fn patterns(groups: &[&[&str]], extra: Vec<String>) -> Vec<String> {
 pub fn dataset_unit(code: Code, setup: &dyn Setup, cfg: &Config, kind: Kind, seed: u64) -> Unit {
     let b = setup.bottleneck();
     let t = b.translation.vector;
-    // The other dataset's trajectory count does not change this one.
+    // Only this dataset's own settings (`trajectories_d` and `d_*` for D): E's do not change D.
+    let own = match kind {
+        Kind::D => "d",
+        Kind::E => "e",
+    };
     let mut collect = serde_json::to_value(&cfg.collect).unwrap_or(serde_json::Value::Null);
     if let Some(c) = collect.as_object_mut() {
-        c.remove(match kind {
-            Kind::D => "trajectories_e",
-            Kind::E => "trajectories_d",
-        });
+        c.retain(|k, _| k.starts_with(&format!("{own}_")) || *k == format!("trajectories_{own}"));
     }
     let inputs = serde_json::json!({
         "scene": setup.name(),
@@ -242,6 +244,70 @@ pub fn network(
     Ok((trained, nu, (t_data, total - t_data)))
 }
 
+/// Test images at the bottleneck height per scene and seed ([`crate::learn::collect::collect_at_h`]).
+pub const AT_H_IMAGES: usize = 100;
+
+/// f's and g's errors at the bottleneck height on the same held-out images.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AtH {
+    /// Test images.
+    pub n: usize,
+    /// f's RMS error: x mm, y mm, yaw °.
+    pub f: [f64; 3],
+    /// g's.
+    pub g: [f64; 3],
+    /// f's mean horizontal position error, mm.
+    pub f_pos_mm: f64,
+    /// g's.
+    pub g_pos_mm: f64,
+}
+
+fn rms_mm_deg(v: &crate::learn::train::ValErrors) -> [f64; 3] {
+    [v.rms_x * 1e3, v.rms_y * 1e3, v.rms_yaw.to_degrees()]
+}
+
+/// f and g of one scene and seed, measured on [`AT_H_IMAGES`] held-out views at h (their own
+/// unit: keyed by both networks, so it follows either). Neither network saw these images.
+pub fn at_h(
+    cache: &Cache,
+    code: Code,
+    setup: &dyn Setup,
+    cfg: &Config,
+    seed: u64,
+    f: (&Trained, &Unit),
+    g: (&Trained, &Unit),
+) -> Result<AtH> {
+    let inputs = serde_json::json!({
+        "scene": setup.name(),
+        "fingerprint": setup.fingerprint(),
+        "seed": seed,
+        "images": AT_H_IMAGES,
+        "nets": [f.1.key, g.1.key],
+        "sim": cfg.sim,
+        "motion": cfg.motion,
+        "ik": cfg.ik,
+        "wrist_size": cfg.camera.wrist_size,
+        "code": code.fingerprint(&patterns(&[SIM_CODE, COLLECT_CODE, LEARN_CODE], setup.code())),
+    });
+    let unit = Unit::new("checks", &setup.name(), &format!("at-h-s{seed}"), inputs);
+    let r = cache.get_or_build(&unit, || {
+        let ds = crate::learn::collect::collect_at_h(setup, &cfg.collect_settings(), AT_H_IMAGES, seed)?;
+        let idx: Vec<usize> = (0..ds.len()).collect();
+        let ef =
+            crate::learn::train::val_errors(&ds, &idx, &crate::learn::train::predict_indices(&f.0.net, &ds, &idx)?);
+        let eg =
+            crate::learn::train::val_errors(&ds, &idx, &crate::learn::train::predict_indices(&g.0.net, &ds, &idx)?);
+        Ok(Stored(AtH {
+            n: ds.len(),
+            f: rms_mm_deg(&ef),
+            g: rms_mm_deg(&eg),
+            f_pos_mm: ef.mean_pos * 1e3,
+            g_pos_mm: eg.mean_pos * 1e3,
+        }))
+    })?;
+    Ok(r.0)
+}
+
 /// An episode record in the cache: one `episode.json`, floats round-tripped exactly.
 #[derive(Debug, Clone)]
 pub struct Stored<T>(pub T);
@@ -275,6 +341,30 @@ mod tests {
         for b in ["src/bench/imitation.rs", "src/bench/reaching.rs", "src/tasks/reach.rs"] {
             assert!(code.files().iter().any(|(p, _)| *p == b), "{b} is not fingerprinted");
         }
+    }
+
+    #[test]
+    fn a_dataset_key_follows_its_own_collection_settings_only() {
+        let (code, cfg) = (Code::built(), Config::default());
+        let t = crate::tasks::find("lid").unwrap();
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demos/lid.yaml");
+        let demo = crate::tasks::demo::Demo::load(&path, Some("lid"), &cfg.world()).unwrap();
+        let setup = crate::tasks::setup::TaskSetup::new(t, demo, &path);
+        let keys =
+            |c: &Config| (dataset_unit(code, &setup, c, Kind::D, 0).key, dataset_unit(code, &setup, c, Kind::E, 0).key);
+        let (d0, e0) = keys(&cfg);
+        let mut e_changed = cfg.clone();
+        e_changed.collect.e_start_pos /= 2.0;
+        e_changed.collect.e_moves = 3;
+        e_changed.collect.trajectories_e = 7;
+        let (d1, e1) = keys(&e_changed);
+        assert_eq!(d0, d1, "E's settings must not change D");
+        assert_ne!(e0, e1);
+        let mut d_changed = cfg.clone();
+        d_changed.collect.d_target_pos /= 2.0;
+        let (d2, e2) = keys(&d_changed);
+        assert_ne!(d0, d2);
+        assert_eq!(e0, e2, "D's settings must not change E");
     }
 
     #[test]

@@ -14,6 +14,7 @@ use crate::cli::LearnArgs;
 use crate::config::Config;
 use crate::estimate::Method;
 use crate::report::Provenance;
+use crate::tasks::poses::PoseRange;
 
 /// Options of `bench reaching`.
 #[derive(Debug, clap::Args)]
@@ -28,6 +29,10 @@ pub struct ReachingArgs {
     /// Test poses per object (the paper: 5).
     #[arg(long, default_value_t = 5)]
     pub poses: usize,
+    /// Where test poses are drawn: `full` (uniform over the whole task space, the paper's) or
+    /// `inset` (shrunk by the object's footprint: this harness's old, easier range).
+    #[arg(long, default_value = "full", value_name = "full|inset")]
+    pub pose_range: PoseRange,
     /// Comma-separated methods (default: all eleven), e.g. `oracle,filtering-prior`.
     #[arg(long, value_delimiter = ',')]
     pub methods: Option<Vec<String>>,
@@ -207,6 +212,7 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Resul
         methods,
         mc_samples: 50,
         shard: a.shard,
+        pose_range: a.pose_range,
     };
     let run = with_bars(cfg.collect.trajectories_d as u64, |hooks| reaching::run(&cfg, &opts, &cache, hooks))?;
     let Some(run) = run else {
@@ -242,6 +248,10 @@ pub struct ImitationArgs {
     /// Object poses per task (the paper: 20).
     #[arg(long, default_value_t = 20)]
     pub poses: usize,
+    /// Where test poses are drawn: `full` (uniform over the whole task space, the paper's) or
+    /// `inset` (shrunk by the object's footprint: this harness's old, easier range).
+    #[arg(long, default_value = "full", value_name = "full|inset")]
+    pub pose_range: PoseRange,
     /// Output directory of imitation.{md,csv,tex,json,png}.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
@@ -278,6 +288,7 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
         demos: a.demos.clone().unwrap_or_else(super::tasks::default_demo_dir),
         record: a.record.clone(),
         shard: a.shard,
+        pose_range: a.pose_range,
     };
     let ntraj = cfg.collect.trajectories_d.max(cfg.collect.trajectories_e) as u64;
     let run = with_bars(ntraj, |hooks| imitation::run(&cfg, &opts, &cache, hooks))?;

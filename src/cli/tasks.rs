@@ -11,6 +11,7 @@ use crate::sim::Camera;
 use crate::tasks::demo::Demo;
 use crate::tasks::env::{ObjectPose, TaskEnv};
 use crate::tasks::episode::{self, EpisodeOptions, EpisodeStart};
+use crate::tasks::poses::PoseRange;
 use crate::tasks::{self, script, Task};
 
 /// The committed demo directory: `assets/demos/` next to Cargo.toml.
@@ -131,7 +132,9 @@ pub fn oracle(cfg: &Config, a: &OracleArgs) -> anyhow::Result<()> {
         .map(|t| load_demo(*t, &dir, cfg).with_context(|| format!("task {}", t.name())))
         .collect::<anyhow::Result<_>>()?;
     for (task, demo) in selected.into_iter().zip(demos) {
-        let poses = episode::sample_object_poses(task, &cfg.task_space, a.poses, a.seed)?;
+        let mut env = TaskEnv::new(task, &cfg.world())?;
+        let drawn = episode::sample_object_poses(&mut env, &demo, &cfg.task_space, a.poses, a.seed, PoseRange::Full)?;
+        let poses = drawn.poses;
         let rep =
             episode::evaluate(task, &demo, &cfg.world(), &poses, EpisodeStart::Oracle, &EpisodeOptions::default())?;
         println!("{}: {}/{}", task.name(), rep.successes(), a.poses);
@@ -236,7 +239,7 @@ pub fn report(cfg: &Config, out: &Path, poses: usize, seed: u64) -> anyhow::Resu
             spec.success
         ));
         // Oracle, null checks and the tolerance to a start off the bottleneck.
-        let ps = episode::sample_object_poses(task, &cfg.task_space, poses, seed)?;
+        let ps = episode::sample_object_poses(&mut env, &demo, &cfg.task_space, poses, seed, PoseRange::Full)?.poses;
         let te = Instant::now();
         let oracle = episode::evaluate(task, &demo, &cfg.world(), &ps, EpisodeStart::Oracle, &opts)?;
         let per_ep = te.elapsed().as_secs_f64() / ps.len().max(1) as f64;

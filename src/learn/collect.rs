@@ -51,22 +51,9 @@ pub struct CollectConfig {
     pub e_target_pos: f64,
     /// E: target yaw uniform within ± this of the bottleneck, degrees.
     pub e_target_yaw_deg: f64,
-}
-
-impl Default for CollectConfig {
-    fn default() -> Self {
-        CollectConfig {
-            trajectories_d: 50,
-            trajectories_e: 50,
-            d_start_yaw_deg: 45.0,
-            d_target_pos: 0.05,
-            d_target_yaw_deg: 5.0,
-            e_start_pos: 0.06,
-            e_start_yaw_deg: 30.0,
-            e_target_pos: 0.02,
-            e_target_yaw_deg: 20.0,
-        }
-    }
+    /// E: straight moves per trajectory, each to a fresh target (1 = a single move; more gives
+    /// more samples per trajectory at the same 50 trajectories).
+    pub e_moves: usize,
 }
 
 /// What data collection needs: the world's settings, its own section and the wrist image size.
@@ -92,7 +79,8 @@ impl CollectConfig {
         non_negative("collect.e_start_pos", self.e_start_pos, 0.2)?;
         non_negative("collect.e_start_yaw_deg", self.e_start_yaw_deg, 90.0)?;
         non_negative("collect.e_target_pos", self.e_target_pos, 0.2)?;
-        non_negative("collect.e_target_yaw_deg", self.e_target_yaw_deg, 90.0)
+        non_negative("collect.e_target_yaw_deg", self.e_target_yaw_deg, 90.0)?;
+        int("collect.e_moves", self.e_moves, 1, 100)
     }
 }
 
@@ -118,8 +106,15 @@ fn uniform(rng: &mut ChaCha8Rng, half: f64) -> f64 {
     }
 }
 
-/// Start and target poses of trajectory `index`.
-pub fn trajectory_poses(cfg: &CollectSettings, bottleneck: &Pose, kind: Kind, seed: u64, index: usize) -> (Pose, Pose) {
+/// Start and target poses of trajectory `index` (D: one target; E: `e_moves` targets, visited
+/// in turn).
+pub fn trajectory_poses(
+    cfg: &CollectSettings,
+    bottleneck: &Pose,
+    kind: Kind,
+    seed: u64,
+    index: usize,
+) -> (Pose, Vec<Pose>) {
     let c = &cfg.collect;
     let mut rng = rng_for(seed, kind, index);
     let b = bottleneck.translation.vector;
@@ -140,7 +135,7 @@ pub fn trajectory_poses(cfg: &CollectSettings, bottleneck: &Pose, kind: Kind, se
                 b.z,
                 by + uniform(&mut rng, c.d_target_yaw_deg.to_radians()),
             );
-            (start, target)
+            (start, vec![target])
         }
         Kind::E => {
             let start = vertical(
@@ -149,13 +144,17 @@ pub fn trajectory_poses(cfg: &CollectSettings, bottleneck: &Pose, kind: Kind, se
                 b.z,
                 by + uniform(&mut rng, c.e_start_yaw_deg.to_radians()),
             );
-            let target = vertical(
-                b.x + uniform(&mut rng, c.e_target_pos),
-                b.y + uniform(&mut rng, c.e_target_pos),
-                b.z,
-                by + uniform(&mut rng, c.e_target_yaw_deg.to_radians()),
-            );
-            (start, target)
+            let targets = (0..c.e_moves.max(1))
+                .map(|_| {
+                    vertical(
+                        b.x + uniform(&mut rng, c.e_target_pos),
+                        b.y + uniform(&mut rng, c.e_target_pos),
+                        b.z,
+                        by + uniform(&mut rng, c.e_target_yaw_deg.to_radians()),
+                    )
+                })
+                .collect();
+            (start, targets)
         }
     }
 }
@@ -185,33 +184,92 @@ fn run_trajectory(
     index: usize,
 ) -> Result<Trajectory> {
     let bottleneck = setup.bottleneck();
-    let (start, target) = trajectory_poses(cfg, &bottleneck, kind, seed, index);
+    let (start, targets) = trajectory_poses(cfg, &bottleneck, kind, seed, index);
     scene.reset_at(&start)?;
     let world = scene.world();
     world.settle();
     let n = cam.size().0 * cam.size().1 * 3;
     let mut out = Trajectory { samples: Vec::new(), images: Vec::new() };
     let h = bottleneck.translation.z;
-    let mut mv = LineMove::new(world.commanded_pose(), target, &cfg.world.motion);
     let dt = world.dt();
-    // D: store while above h. E: the whole horizontal move (the tcp stays at h).
-    let max_steps = ((mv.duration() + cfg.world.motion.blend_time) / dt).ceil() as usize + 2;
-    for _ in 0..max_steps {
-        let tcp = world.tcp_pose();
-        if kind == Kind::D && tcp.translation.z <= h + 1e-4 {
-            break;
+    // D: store while above h. E: every move (the tcp stays at h); a new move starts from the
+    // current command, without a stop.
+    for (k, target) in targets.iter().enumerate() {
+        let mut mv = LineMove::new(world.commanded_pose(), *target, &cfg.world.motion);
+        let last = k + 1 == targets.len();
+        let max_steps = ((mv.duration() + cfg.world.motion.blend_time) / dt).ceil() as usize + 2;
+        for _ in 0..max_steps {
+            let tcp = world.tcp_pose();
+            if kind == Kind::D && tcp.translation.z <= h + 1e-4 {
+                return Ok(out);
+            }
+            if mv.done() && !last {
+                break;
+            }
+            let start = out.images.len();
+            out.images.resize(start + n, 0);
+            cam.render_into(&mut world.data, &mut out.images[start..])?;
+            out.samples.push(label(&tcp, &bottleneck, index));
+            if mv.done() {
+                break;
+            }
+            let p = mv.advance(dt);
+            world.step_toward(&p);
         }
-        let start = out.images.len();
-        out.images.resize(start + n, 0);
-        cam.render_into(&mut world.data, &mut out.images[start..])?;
-        out.samples.push(label(&tcp, &bottleneck, index));
-        if mv.done() {
-            break;
-        }
-        let p = mv.advance(dt);
-        world.step_toward(&p);
     }
     Ok(out)
+}
+
+/// The at-h test set's region: tcp at the bottleneck height within ± this of the bottleneck's
+/// position (m) and yaw (rad): about the spread of f's error where the approach ends. Fixed, so
+/// f and g (whatever E's settings) are compared on the same images.
+pub const AT_H_POS: f64 = 0.02;
+/// See [`AT_H_POS`]: ±10°.
+pub const AT_H_YAW: f64 = 10.0 * std::f64::consts::PI / 180.0;
+
+/// A held-out test set at the bottleneck height: `n` static views, the tcp placed uniformly
+/// within ±[`AT_H_POS`] / ±[`AT_H_YAW`] of the bottleneck and settled, each its own
+/// "trajectory". Its seed stream is separate from D's and E's.
+pub fn collect_at_h(setup: &dyn Setup, cfg: &CollectSettings, n: usize, seed: u64) -> Result<Dataset> {
+    let t0 = Instant::now();
+    let size = cfg.wrist_size;
+    let b = setup.bottleneck();
+    let bv = b.translation.vector;
+    let by = yaw_of(&b.rotation);
+    let results: Vec<Result<(Sample, Vec<u8>)>> = (0..n)
+        .into_par_iter()
+        .map_init(
+            || -> Result<(Box<dyn Scene>, Camera)> {
+                let mut s = setup.new_scene(&cfg.world)?;
+                let w = s.world();
+                let c = Camera::wrist(w.model(), &w.arm, size)?;
+                Ok((s, c))
+            },
+            |state, i| {
+                let (s, c) = state.as_mut().map_err(|e| Error::Invalid(format!("setting up {}: {e}", setup.name())))?;
+                let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (0xA7 << 56) ^ (i as u64).wrapping_mul(0x9E37_79B9));
+                let pose = vertical(
+                    bv.x + uniform(&mut rng, AT_H_POS),
+                    bv.y + uniform(&mut rng, AT_H_POS),
+                    bv.z,
+                    by + uniform(&mut rng, AT_H_YAW),
+                );
+                s.reset_at(&pose)?;
+                let w = s.world();
+                w.settle();
+                let mut img = vec![0u8; size * size * 3];
+                c.render_into(&mut w.data, &mut img)?;
+                Ok((label(&w.tcp_pose(), &b, i), img))
+            },
+        )
+        .collect();
+    let (mut images, mut samples) = (Vec::with_capacity(n * size * size * 3), Vec::with_capacity(n));
+    for r in results {
+        let (s, img) = r?;
+        samples.push(s);
+        images.extend_from_slice(&img);
+    }
+    Ok(Dataset::from_parts(Kind::E, size, n, images, samples, t0.elapsed().as_secs_f64()))
 }
 
 /// Progress callback: called with the number of finished trajectories.

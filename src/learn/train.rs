@@ -41,28 +41,16 @@ pub struct TrainConfig {
     /// Halve the learning rate after this many epochs without a better validation loss
     /// (0 = never).
     pub lr_patience: usize,
+    /// Weight of the newest epoch in the running (exponential) average of the validation loss
+    /// that early stopping and the learning-rate schedule watch (1 = the raw loss). The weights
+    /// kept are still those of the best raw validation loss.
+    pub smoothing: f64,
     /// Fraction of trajectories held out for validation (the paper: 20 %).
     pub val_fraction: f64,
     /// Per-channel additive colour jitter, ± this in [0, 1] units (the author: 0.1).
     pub jitter: f32,
     /// The *Predicted* uncertainty network.
     pub predicted: PredictedConfig,
-}
-
-impl Default for TrainConfig {
-    fn default() -> Self {
-        TrainConfig {
-            net: NetConfig::default(),
-            adam: AdamConfig::default(),
-            batch_size: 32,
-            max_epochs: 30,
-            patience: 6,
-            lr_patience: 2,
-            val_fraction: 0.2,
-            jitter: 0.1,
-            predicted: PredictedConfig::default(),
-        }
-    }
 }
 
 impl TrainConfig {
@@ -93,6 +81,7 @@ impl TrainConfig {
         int("train.patience", self.patience, 1, 100_000)?;
         int("train.lr_patience", self.lr_patience, 0, 100_000)?;
         float("train.val_fraction", self.val_fraction, 0.0, 1.0, true, true)?;
+        float("train.smoothing", self.smoothing, 0.0, 1.0, true, false)?;
         non_negative("train.jitter", self.jitter as f64, 1.0)?;
         let p = &self.predicted;
         int("train.predicted.hidden", p.hidden, 1, 4096)?;
@@ -307,6 +296,8 @@ pub fn train(
         Ok(s / va.len().max(1) as f64)
     };
     let mut best = (f64::INFINITY, 0usize, snapshot(trainer.net())?);
+    // The smoothed validation loss, its best value and epoch: what stopping and the LR watch.
+    let (mut smooth, mut best_smooth, mut best_smooth_epoch) = (f64::NAN, f64::INFINITY, 0usize);
     let (mut train_hist, mut val_hist) = (Vec::new(), Vec::new());
     let mut order = tr.clone();
     let mut images = 0usize;
@@ -334,8 +325,12 @@ pub fn train(
         progress(epoch, cfg.max_epochs, sum / cnt.max(1) as f64, vl);
         if vl < best.0 {
             best = (vl, epoch, snapshot(trainer.net())?);
+        }
+        smooth = if epoch == 1 { vl } else { cfg.smoothing * vl + (1.0 - cfg.smoothing) * smooth };
+        if smooth < best_smooth {
+            (best_smooth, best_smooth_epoch) = (smooth, epoch);
             since_lr = 0;
-        } else if epoch - best.1 >= cfg.patience {
+        } else if epoch - best_smooth_epoch >= cfg.patience {
             break;
         } else {
             since_lr += 1;

@@ -12,8 +12,8 @@ use crate::bench::imitation::{Episode, ImitationRun, NetErrors};
 use crate::error::Result;
 use crate::estimate::wilson95;
 use crate::report::paper::{self, ImitationRow, Named, PaperTable};
-use crate::report::stats::{compare_success, sample_sd, Comparison, Pair};
-use crate::report::{fmt0, fmt1, Document, Finding, Provenance, Table};
+use crate::report::stats::{compare_success, compare_values, sample_sd, Comparison, Pair};
+use crate::report::{fmt0, fmt1, Document, Finding, Provenance, Table, TestPoses};
 
 /// One training seed's success per task and its average.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -54,6 +54,8 @@ pub struct ImitationReport {
     pub tasks: Vec<String>,
     /// Object poses per task.
     pub poses_per_task: usize,
+    /// How they were drawn.
+    pub test_poses: TestPoses,
     /// Training seeds.
     pub seeds: Vec<u64>,
     /// Simulated rows.
@@ -148,6 +150,45 @@ fn better(episodes: &[Episode], tasks: &[String], seeds: &[u64], a: &str, b: &st
     (all, per)
 }
 
+/// Pairs (error at h before g's correction, after it) of `method`'s episodes: horizontal mm.
+fn correction_pairs(episodes: &[Episode], tasks: &[String], seeds: &[u64], method: &str) -> Vec<Pair> {
+    episodes
+        .iter()
+        .filter(|e| e.method == method)
+        .filter_map(|e| {
+            Some(Pair {
+                stratum: tasks.iter().position(|t| *t == e.task)?,
+                seed: seeds.iter().position(|s| *s == e.seed)?,
+                a: e.before_correction?[0],
+                b: e.error_h_mm,
+            })
+        })
+        .collect()
+}
+
+/// g's correction lowers the horizontal error at h in `method`'s episodes: over all tasks, and
+/// task by task (stratified sign-flip test, bootstrap interval).
+fn correction_lowers(
+    episodes: &[Episode],
+    tasks: &[String],
+    seeds: &[u64],
+    method: &str,
+) -> (Comparison, Vec<Comparison>) {
+    let pairs = correction_pairs(episodes, tasks, seeds, method);
+    let seed = crate::hash::sub_seed(0, &format!("{method}/before-after"));
+    let what = |scope: &str| format!("error at h after − before g, {method}, {scope}");
+    let all = compare_values(&what("all tasks"), "mm", &pairs, false, seed);
+    let per = tasks
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let p: Vec<Pair> = pairs.iter().filter(|p| p.stratum == i).map(|p| Pair { stratum: 0, ..*p }).collect();
+            compare_values(&what(t), "mm", &p, false, seed)
+        })
+        .collect();
+    (all, per)
+}
+
 /// The paper's Table II findings, each decided by exact McNemar tests on the paired episodes
 /// (pooled over tasks, and per task), with the averages beside the paper's.
 pub fn findings(rows: &[MethodRow], paper: &[PaperRow], run: &ImitationRun) -> Vec<Finding> {
@@ -184,6 +225,30 @@ pub fn findings(rows: &[MethodRow], paper: &[PaperRow], run: &ImitationRun) -> V
         ),
         vec![cmp(vsc_n, fic_n), cmp(fi_n, fic_n), cmp(vs_n, fic_n)],
     ));
+    // The premise of the correction (§III-E): g, trained at h, is more accurate there than
+    // where f's approach leaves the arm.
+    let mean = |m: &str, before: bool| {
+        let v: Vec<f64> = run
+            .episodes
+            .iter()
+            .filter(|e| e.method == m)
+            .filter_map(|e| if before { e.before_correction.map(|b| b[0]) } else { Some(e.error_h_mm) })
+            .collect();
+        v.iter().sum::<f64>() / v.len().max(1) as f64
+    };
+    let lowers = |m: &str| correction_lowers(&run.episodes, &run.tasks, &run.seeds, m);
+    out.push(finding(
+        "g's correction lowers the error at the bottleneck height (its premise)",
+        format!(
+            "mean horizontal error at h, before → after g: Visual Servoing + Correction {:.1} → {:.1} mm; Filtering + \
+             Correction {:.1} → {:.1} mm (the paper reports no errors for Table II)",
+            mean(vsc_n, true),
+            mean(vsc_n, false),
+            mean(fic_n, true),
+            mean(fic_n, false)
+        ),
+        vec![lowers(vsc_n), lowers(fic_n)],
+    ));
     out
 }
 
@@ -209,6 +274,7 @@ pub fn report(run: &ImitationRun, provenance: Provenance) -> Result<ImitationRep
         provenance,
         tasks: run.tasks.clone(),
         poses_per_task: run.poses,
+        test_poses: TestPoses::new(run.pose_range, &run.tasks, &run.redrawn),
         seeds: run.seeds.clone(),
         methods: rows,
         paper,
@@ -224,7 +290,7 @@ fn document(r: &ImitationReport) -> Result<Document> {
     let intro = format!(
         "% success over {} object poses per task (the same poses for every method{}); 95 % Wilson interval in \
          brackets{}; *paper* rows: {source}. Oracle: the approach goes to the true bottleneck (the ceiling of this \
-         simulation).",
+         simulation). {}",
         r.poses_per_task,
         if multi { " and every training seed" } else { "" },
         if multi {
@@ -235,7 +301,8 @@ fn document(r: &ImitationReport) -> Result<Document> {
             )
         } else {
             String::new()
-        }
+        },
+        r.test_poses.text()
     );
     let mut table =
         Table::new(std::iter::once("Method".to_string()).chain(r.tasks.iter().cloned()).chain(["Avg".into()]));
@@ -317,9 +384,12 @@ fn document(r: &ImitationReport) -> Result<Document> {
         }
     }
     sections.push(("Failure reasons (most common per task and method)".into(), reasons));
-    let mut nets = Table::new(
-        if multi { vec!["task", "seed", "f", "g"] } else { vec!["task", "f", "g"] }.into_iter().map(String::from),
-    );
+    let mut head = vec!["task"];
+    if multi {
+        head.push("seed");
+    }
+    head.extend(["f, validation (D)", "g, validation (E)", "f at h", "g at h", "at h: g better?"]);
+    let mut nets = Table::new(head.into_iter().map(String::from));
     nets.numeric = vec![false; nets.header.len()];
     for n in &r.networks {
         let v = |a: &[f64; 3]| format!("{:.1}, {:.1}, {:.1}", a[0], a[1], a[2]);
@@ -327,10 +397,28 @@ fn document(r: &ImitationReport) -> Result<Document> {
         if multi {
             row.push(n.seed.to_string());
         }
-        row.extend([v(&n.f), v(&n.g)]);
+        let h = &n.at_h;
+        let better = |k: usize| if h.g[k] < h.f[k] { "yes" } else { "no" };
+        row.extend([
+            v(&n.f),
+            v(&n.g),
+            format!("{} ({:.1} mm)", v(&h.f), h.f_pos_mm),
+            format!("{} ({:.1} mm)", v(&h.g), h.g_pos_mm),
+            format!("x {}, y {}, yaw {}", better(0), better(1), better(2)),
+        ]);
         nets.push(row);
     }
-    sections.push(("f and g: validation RMS error (x mm, y mm, yaw °)".into(), nets.markdown()));
+    let images = r.networks.first().map_or(0, |n| n.at_h.n);
+    let nets_text = format!(
+        "RMS error x mm, y mm, yaw ° (mean horizontal error in brackets). *Validation*: each network on the held-out \
+         20 % of its own dataset's trajectories. *At h*: both networks on the same {images} held-out views at the \
+         bottleneck height (tcp within ±{:.0} mm and ±{:.0}° of the bottleneck: about where f's approach ends), which \
+         neither network saw. The paper's premise is that g is the more accurate there.\n\n{}",
+        crate::learn::collect::AT_H_POS * 1e3,
+        crate::learn::collect::AT_H_YAW.to_degrees(),
+        nets.markdown()
+    );
+    sections.push(("f and g at the bottleneck height".into(), nets_text));
     let mut episodes = Table::new([
         "task",
         "method",
@@ -342,6 +430,8 @@ fn document(r: &ImitationReport) -> Result<Document> {
         "bottleneck_error_mm",
         "bottleneck_error_h_mm",
         "bottleneck_error_deg",
+        "before_correction_h_mm",
+        "before_correction_deg",
         "success",
         "failure_reason",
     ]);
@@ -357,6 +447,8 @@ fn document(r: &ImitationReport) -> Result<Document> {
             format!("{:.3}", e.error_mm),
             format!("{:.3}", e.error_h_mm),
             format!("{:.3}", e.error_deg),
+            e.before_correction.map(|b| format!("{:.3}", b[0])).unwrap_or_default(),
+            e.before_correction.map(|b| format!("{:.3}", b[1])).unwrap_or_default(),
             e.success.to_string(),
             e.reason.clone().unwrap_or_default(),
         ]);

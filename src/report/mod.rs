@@ -347,6 +347,47 @@ pub struct Document {
     pub json: serde_json::Value,
 }
 
+/// How a run drew its test poses: the range and, per scene, the impossible draws it replaced.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TestPoses {
+    /// `full` (the whole task space) or `inset` (shrunk by each object's footprint).
+    pub range: crate::tasks::poses::PoseRange,
+    /// Per scene: (reason, count) of the redrawn poses.
+    pub redrawn: Vec<(String, Vec<(String, usize)>)>,
+}
+
+impl TestPoses {
+    /// From a run's scenes (in order) and their redraws.
+    pub fn new(range: crate::tasks::poses::PoseRange, scenes: &[String], redrawn: &[Vec<(String, usize)>]) -> Self {
+        TestPoses { range, redrawn: scenes.iter().cloned().zip(redrawn.iter().cloned()).collect() }
+    }
+
+    /// One sentence for a table's introduction.
+    pub fn text(&self) -> String {
+        use crate::tasks::poses::{reasons_text, PoseRange};
+        let range = match self.range {
+            PoseRange::Full => "object position uniform over the whole task space",
+            PoseRange::Inset => {
+                "object position uniform over the task space shrunk by each object's footprint radius (`--pose-range \
+                 inset`, easier than the paper's)"
+            }
+        };
+        let total: usize = self.redrawn.iter().flat_map(|(_, r)| r.iter().map(|(_, k)| k)).sum();
+        let redrawn = if total == 0 {
+            "no draw was impossible".to_string()
+        } else {
+            let per: Vec<String> = self
+                .redrawn
+                .iter()
+                .filter(|(_, r)| !r.is_empty())
+                .map(|(s, r)| format!("{s}: {}", reasons_text(r)))
+                .collect();
+            format!("{total} impossible draws were redrawn ({})", per.join("; "))
+        };
+        format!("Test poses: {range}, yaw uniform over ±45° of the training pose; {redrawn}.")
+    }
+}
+
 /// A number with one decimal, or "–" for a missing (NaN) one.
 pub fn fmt1(v: f64) -> String {
     if v.is_nan() {

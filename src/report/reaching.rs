@@ -12,7 +12,7 @@ use crate::error::Result;
 use crate::estimate::Summary;
 use crate::report::paper::{self, Named};
 use crate::report::stats::{compare_noninferior, compare_values, sample_sd, Comparison, Pair};
-use crate::report::{fmt1, Document, Finding, Provenance, Table};
+use crate::report::{fmt1, Document, Finding, Provenance, Table, TestPoses};
 
 /// Mean / min / max.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -97,6 +97,8 @@ pub struct ReachingReport {
     pub objects: Vec<String>,
     /// Test poses per object.
     pub poses_per_object: usize,
+    /// How they were drawn.
+    pub test_poses: TestPoses,
     /// Training seeds.
     pub seeds: Vec<u64>,
     /// Table I rows, simulated.
@@ -316,6 +318,7 @@ pub fn report(run: &ReachingRun, provenance: Provenance) -> Result<ReachingRepor
         provenance,
         objects: run.objects.clone(),
         poses_per_object: run.poses,
+        test_poses: TestPoses::new(run.pose_range, &run.objects, &run.redrawn),
         seeds: run.seeds.clone(),
         methods: rows,
         paper,
@@ -336,13 +339,15 @@ fn document(r: &ReachingReport) -> Result<Document> {
     let intro = format!(
         "{} objects ({}) × {} poses × {} methods{}. Error between the final tcp pose and the true (artificial) \
          bottleneck: position = 3-D distance in mm, orientation = yaw difference in degrees. Mean, min and max are \
-         computed per object over its poses, then averaged over objects (as in the paper){}. *paper* columns: {source}.",
+         computed per object over its poses, then averaged over objects (as in the paper){}. *paper* columns: {source}. \
+         {}",
         r.objects.len(),
         r.objects.join(", "),
         r.poses_per_object,
         r.methods.len(),
         if multi { format!(" × {} training seeds", r.seeds.len()) } else { String::new() },
-        if multi { "; then averaged over the training seeds, ± the standard deviation of the mean between seeds" } else { "" }
+        if multi { "; then averaged over the training seeds, ± the standard deviation of the mean between seeds" } else { "" },
+        r.test_poses.text()
     );
     let mut table = Table::new([
         "Method",

@@ -13,7 +13,7 @@
 use std::time::Instant;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use rand::{Rng, SeedableRng};
+use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
@@ -22,11 +22,8 @@ use crate::sim::pose::Pose;
 use crate::sim::settings::{TaskSpace, WorldSettings};
 use crate::tasks::demo::Demo;
 use crate::tasks::env::{load_model, ObjectPose, TaskEnv};
+use crate::tasks::poses::{self, DrawnPoses, PoseRange};
 use crate::tasks::Task;
-
-/// Object yaw is sampled uniformly within this many radians of the training yaw (±45°: the
-/// paper's 90° range).
-pub const YAW_RANGE: f64 = std::f64::consts::FRAC_PI_4;
 
 /// Where the interaction starts.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -192,28 +189,35 @@ fn fnv1a(s: &str) -> u64 {
     s.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
 }
 
-/// `n` object poses for `task`, seeded by `seed` and the task's name (so a task's poses do
-/// not depend on which other tasks run): position uniform over the task space shrunk by the
-/// task's footprint radius (the whole fixture stays inside it at any yaw), yaw uniform within
-/// ±[`YAW_RANGE`] of the training yaw.
-pub fn sample_object_poses(task: &dyn Task, ts: &TaskSpace, n: usize, seed: u64) -> Result<Vec<ObjectPose>> {
-    let half = ts.size / 2.0 - task.spec().footprint;
-    if half < 0.0 {
+/// `n` test poses for the task of `env` with its `demo`, seeded by `seed` and the task's name (so
+/// a task's poses do not depend on which other tasks run), drawn over `range` of the task space
+/// (see [`poses`]); impossible poses (the base, the approach region, the arm's reach at the
+/// bottleneck and along the demo's replay) are redrawn and counted.
+pub fn sample_object_poses(
+    env: &mut TaskEnv,
+    demo: &Demo,
+    ts: &TaskSpace,
+    n: usize,
+    seed: u64,
+    range: PoseRange,
+) -> Result<DrawnPoses> {
+    let task = env.task();
+    let footprint = task.spec().footprint;
+    if range == PoseRange::Inset && ts.size / 2.0 < footprint {
         return Err(Error::Invalid(format!(
             "task '{}': its footprint (radius {:.0} mm) does not fit the {:.0} cm task space",
             task.name(),
-            task.spec().footprint * 1e3,
+            footprint * 1e3,
             ts.size * 100.0
         )));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed ^ fnv1a(task.name()));
-    Ok((0..n)
-        .map(|_| ObjectPose {
-            x: ts.center_x + rng.gen_range(-half..=half),
-            y: ts.center_y + rng.gen_range(-half..=half),
-            yaw: rng.gen_range(-YAW_RANGE..=YAW_RANGE),
-        })
-        .collect())
+    let dt = 1.0 / demo.control_hz;
+    let world = &mut env.world;
+    poses::draw(&mut rng, ts, range.half_width(ts, footprint), n, &format!("task '{}'", task.name()), |p| {
+        let b = demo.bottleneck(p);
+        poses::impossible(world, ts, p, footprint, &b, &poses::demo_path(demo, &b, dt, 10))
+    })
 }
 
 /// Results of one task over many object poses.

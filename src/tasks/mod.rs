@@ -17,6 +17,7 @@ pub mod conditions;
 pub mod demo;
 pub mod env;
 pub mod episode;
+pub mod poses;
 pub mod script;
 pub mod setup;
 
