@@ -115,8 +115,8 @@ fn reference() -> &'static (PathBuf, PathBuf, (usize, usize)) {
 #[test]
 fn quick_run_has_every_row_and_resumes_after_a_kill() {
     let (out_a, _, (reused, built)) = reference();
-    // 2 tasks × (D, E, f, g) + 2 tasks × 3 poses × 5 methods.
-    assert_eq!(*built, 8 + 30, "units built by a cold run");
+    // 2 tasks × (D, E, f, g, the at-h check of f and g) + 2 tasks × 3 poses × 5 methods.
+    assert_eq!(*built, 10 + 30, "units built by a cold run");
     assert_eq!(*reused, 0, "a cold run reads no unit twice");
     let j = json(out_a);
     for key in ["provenance", "tasks", "poses_per_task", "seeds", "methods", "paper", "findings", "episodes"] {
@@ -204,8 +204,8 @@ fn a_changed_demo_rebuilds_that_tasks_units_only() {
     text.push_str("\n# edited\n");
     std::fs::write(demos.join("bottle.yaml"), text).unwrap();
     let o = run(&out, &cache, &["--demos", demos.to_str().unwrap()]);
-    // bottle: D, E, f, g and 15 episodes anew; lid: everything reused.
-    assert_eq!(counts(&o).1, 4 + 15, "{}", String::from_utf8_lossy(&o.stdout));
+    // bottle: D, E, f, g, its at-h check and 15 episodes anew; lid: everything reused.
+    assert_eq!(counts(&o).1, 5 + 15, "{}", String::from_utf8_lossy(&o.stdout));
     assert_eq!(before("lid"), lid0, "lid's units were rebuilt");
     assert_eq!(before("bottle"), 2 * bottle0, "bottle's units were not rebuilt");
 }
@@ -267,8 +267,8 @@ fn two_training_seeds_give_per_seed_and_mean_figures() {
     let (out, cache) = (dir.path().join("out"), dir.path().join("cache"));
     copy_dir(cache_a, &cache);
     let o = run(&out, &cache, &["--seeds", "2"]);
-    // Seed 4's units are reused; seed 5 has its own datasets, networks and episodes.
-    assert_eq!(counts(&o).1, 8 + 30);
+    // Seed 4's units are reused; seed 5 has its own datasets, networks, checks and episodes.
+    assert_eq!(counts(&o).1, 10 + 30);
     let j = json(&out);
     assert_eq!(j["seeds"], serde_json::json!([4, 5]));
     assert_eq!(j["episodes"].as_array().unwrap().len(), 2 * 2 * 3 * 5);

@@ -210,6 +210,58 @@ fn val_mm_deg(t: &Trained) -> [f64; 3] {
     [t.info.val.rms_x * 1e3, t.info.val.rms_y * 1e3, t.info.val.rms_yaw.to_degrees()]
 }
 
+/// The test poses of a task: [`sample_object_poses`]' draws (the kinematic checks), minus those
+/// where the demo replayed from the true bottleneck fails (the task cannot be done there by
+/// this arm: e.g. the lid close to the base), each redrawn and counted. Pose `i` is still the
+/// `i`-th possible draw of the seeded sequence, so more poses extend fewer.
+pub fn test_poses(
+    env: &mut TaskEnv,
+    demo: &Demo,
+    ts: &crate::sim::settings::TaskSpace,
+    n: usize,
+    seed: u64,
+    range: PoseRange,
+) -> Result<DrawnPoses> {
+    use crate::tasks::episode::{run_episode, EpisodeStart};
+    const ORACLE_FAILS: &str = "the demo replayed from the true bottleneck fails";
+    let opts = EpisodeOptions::default();
+    let (mut kept, mut failed, mut checked) = (Vec::new(), 0usize, 0usize);
+    let mut m = n;
+    loop {
+        // A longer draw of the same sequence: its first `checked` poses are those seen already.
+        let d = sample_object_poses(env, demo, ts, m, seed, range)?;
+        for (i, p) in d.poses.iter().enumerate().skip(checked) {
+            checked = i + 1;
+            if run_episode(env, demo, p, &EpisodeStart::Oracle, &opts)?.success {
+                kept.push(i);
+                if kept.len() == n {
+                    break;
+                }
+            } else {
+                failed += 1;
+            }
+        }
+        if kept.len() == n {
+            break;
+        }
+        if failed > 10 * n + 100 {
+            return Err(Error::Invalid(format!(
+                "task '{}': the oracle fails on {failed} of {checked} test poses; the task does not suit this \
+                 task space",
+                env.task().name()
+            )));
+        }
+        m += 2 * (n - kept.len());
+    }
+    // The kinematic redraws up to the last pose kept, then the oracle's.
+    let d = sample_object_poses(env, demo, ts, checked, seed, range)?;
+    let mut redrawn = d.redrawn;
+    if failed > 0 {
+        redrawn.push((ORACLE_FAILS.to_string(), failed));
+    }
+    Ok(DrawnPoses { poses: kept.iter().map(|&i| d.poses[i]).collect(), redrawn })
+}
+
 /// Checks the selection and loads and checks every task's demo (against its scene, the arm's
 /// speed limits) and draws its test poses before any work starts.
 fn prepare(cfg: &Config, opts: &ImitationOptions) -> Result<Vec<(TaskSetup, DrawnPoses)>> {
@@ -219,20 +271,26 @@ fn prepare(cfg: &Config, opts: &ImitationOptions) -> Result<Vec<(TaskSetup, Draw
     if opts.seeds.0.is_empty() {
         return Err(Error::Invalid("at least one training seed is needed (--seeds)".into()));
     }
-    let mut setups: Vec<(TaskSetup, DrawnPoses)> = Vec::new();
+    // Every demo first (a bad file fails at once), then the test poses, task by task in parallel.
+    let mut checked: Vec<(TaskSetup, TaskEnv)> = Vec::new();
     for name in &opts.tasks {
         let task = crate::tasks::find(name)?;
-        if setups.iter().any(|(s, _)| s.task.name() == task.name()) {
+        if checked.iter().any(|(s, _)| s.task.name() == task.name()) {
             return Err(Error::Invalid(format!("--tasks lists '{name}' twice; list each task once")));
         }
         let demo_path = opts.demos.join(format!("{name}.yaml"));
         let demo = Demo::load(&demo_path, Some(name), &cfg.world())?;
         let mut env = TaskEnv::new(task, &cfg.world())?;
         check_demo(&mut env, &demo)?;
-        let poses = sample_object_poses(&mut env, &demo, &cfg.task_space, opts.poses, opts.seed, opts.pose_range)?;
-        setups.push((TaskSetup::new(task, demo, &demo_path), poses));
+        checked.push((TaskSetup::new(task, demo, &demo_path), env));
     }
-    Ok(setups)
+    checked
+        .into_par_iter()
+        .map(|(setup, mut env)| {
+            let poses = test_poses(&mut env, &setup.demo, &cfg.task_space, opts.poses, opts.seed, opts.pose_range)?;
+            Ok((setup, poses))
+        })
+        .collect()
 }
 
 /// Runs the bench: every unit this process is responsible for (all of them without a shard),
