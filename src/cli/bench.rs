@@ -26,9 +26,13 @@ pub struct ReachingArgs {
     /// repeated; with no --objects, only these are run.
     #[arg(long = "object", value_name = "PATH.xml")]
     pub object_files: Vec<PathBuf>,
-    /// Test poses per object (the paper: 5).
-    #[arg(long, default_value_t = 5)]
-    pub poses: usize,
+    /// Test poses per object (the paper: 5; --thorough: 25).
+    #[arg(long)]
+    pub poses: Option<usize>,
+    /// The thorough preset: 5 training seeds (unless --seeds) and 25 poses (unless --poses),
+    /// written as reaching-thorough.* beside the paper-protocol defaults.
+    #[arg(long, conflicts_with = "quick")]
+    pub thorough: bool,
     /// Where test poses are drawn: `full` (uniform over the whole task space, the paper's) or
     /// `inset` (shrunk by the object's footprint: this harness's old, easier range).
     #[arg(long, default_value = "full", value_name = "full|inset")]
@@ -186,14 +190,33 @@ fn summary(p: &Provenance, findings: &[crate::report::Finding]) {
     );
 }
 
+/// The seeds, poses and output stem of a bench: the paper's protocol (`default_poses.0` poses,
+/// `--seed` alone), or with `--thorough` 5 seeds and `default_poses.1` poses into
+/// `STEM-thorough.*`; explicit `--seeds` / `--poses` win.
+fn preset(
+    common: &LearnArgs,
+    thorough: bool,
+    poses: Option<usize>,
+    default_poses: (usize, usize),
+    stem: &str,
+) -> anyhow::Result<(crate::bench::plan::Seeds, usize, String)> {
+    let seeds = match (&common.seeds, thorough) {
+        (None, true) => crate::bench::plan::Seeds::parse("5", common.seed)?,
+        _ => common.seeds()?,
+    };
+    let poses = poses.unwrap_or(if thorough { default_poses.1 } else { default_poses.0 });
+    let stem = if thorough { format!("{stem}-thorough") } else { stem.to_string() };
+    Ok((seeds, poses, stem))
+}
+
 /// `c2f bench reaching` (`merge`: from a cache the shards filled).
 pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let cache = open_cache(a.common.apply(&mut cfg)?, &a.out, merge, a.shard)?;
-    let seeds = a.common.seeds()?;
+    let (seeds, poses, stem) = preset(&a.common, a.thorough, a.poses, (5, 25), "reaching")?;
     let mut started = Provenance::new(&cfg, a.common.seed, &seeds.0);
     started.smoke = a.common.quick;
-    let poses = if a.common.quick { a.poses.min(2) } else { a.poses };
+    let poses = if a.common.quick { poses.min(2) } else { poses };
     let objects = match (&a.objects, a.object_files.is_empty()) {
         (Some(o), _) => o.clone(),
         (None, true) => crate::tasks::reach::OBJECTS.iter().map(|s| s.to_string()).collect(),
@@ -221,7 +244,7 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Resul
     };
     let prov = provenance(started, &run.stages, t0, &cache);
     let r = crate::report::reaching::report(&run, prov)?;
-    crate::report::reaching::write(&r, &a.out)?;
+    crate::report::reaching::write(&r, &a.out, &stem)?;
     println!("{:24} {:>9} {:>9} {:>9} {:>9}", "method", "pos mm", "ori °", "paper mm", "paper °");
     for m in &r.methods {
         let p = r.paper.iter().find(|p| p.name == m.name);
@@ -235,7 +258,7 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Resul
         );
     }
     summary(&r.provenance, &r.findings);
-    println!("wrote {}/reaching.{{md,csv,tex,json}}", a.out.display());
+    println!("wrote {}/{stem}.{{md,csv,tex,json}}", a.out.display());
     Ok(())
 }
 
@@ -245,9 +268,13 @@ pub struct ImitationArgs {
     /// Comma-separated tasks (default: all eight).
     #[arg(long, value_delimiter = ',')]
     pub tasks: Option<Vec<String>>,
-    /// Object poses per task (the paper: 20).
-    #[arg(long, default_value_t = 20)]
-    pub poses: usize,
+    /// Object poses per task (the paper: 20; --thorough: 100).
+    #[arg(long)]
+    pub poses: Option<usize>,
+    /// The thorough preset: 5 training seeds (unless --seeds) and 100 poses (unless --poses),
+    /// written as imitation-thorough.* beside the paper-protocol defaults.
+    #[arg(long, conflicts_with = "quick")]
+    pub thorough: bool,
     /// Where test poses are drawn: `full` (uniform over the whole task space, the paper's) or
     /// `inset` (shrunk by the object's footprint: this harness's old, easier range).
     #[arg(long, default_value = "full", value_name = "full|inset")]
@@ -275,10 +302,10 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
     use crate::bench::imitation::{self, ImitationOptions};
     let t0 = Instant::now();
     let cache = open_cache(a.common.apply(&mut cfg)?, &a.out, merge, a.shard)?;
-    let seeds = a.common.seeds()?;
+    let (seeds, poses, stem) = preset(&a.common, a.thorough, a.poses, (20, 100), "imitation")?;
     let mut started = Provenance::new(&cfg, a.common.seed, &seeds.0);
     started.smoke = a.common.quick;
-    let poses = if a.common.quick { a.poses.min(3) } else { a.poses };
+    let poses = if a.common.quick { poses.min(3) } else { poses };
     let opts = ImitationOptions {
         tasks: a.tasks.clone().unwrap_or_else(crate::tasks::names),
         poses,
@@ -298,7 +325,7 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
     };
     let prov = provenance(started, &run.stages, t0, &cache);
     let r = crate::report::imitation::report(&run, prov)?;
-    crate::report::imitation::write(&r, &a.out)?;
+    crate::report::imitation::write(&r, &a.out, &stem)?;
     print!("{:30}", "method");
     for t in &r.tasks {
         print!(" {:>11}", t);
@@ -314,4 +341,24 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
     summary(&r.provenance, &r.findings);
     println!("wrote {}/imitation.{{md,csv,tex,json,png}}", a.out.display());
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(seeds: Option<&str>) -> LearnArgs {
+        LearnArgs { seed: 3, seeds: seeds.map(String::from), trajectories: None, quick: false, cache: None }
+    }
+
+    #[test]
+    fn the_thorough_preset_gives_five_seeds_more_poses_and_its_own_files() {
+        let (s, p, stem) = preset(&args(None), false, None, (20, 100), "imitation").unwrap();
+        assert_eq!((s.0, p, stem.as_str()), (vec![3], 20, "imitation"));
+        let (s, p, stem) = preset(&args(None), true, None, (20, 100), "imitation").unwrap();
+        assert_eq!((s.0, p, stem.as_str()), (vec![3, 4, 5, 6, 7], 100, "imitation-thorough"));
+        // Explicit --seeds and --poses win over the preset.
+        let (s, p, _) = preset(&args(Some("0,1,2")), true, Some(40), (5, 25), "reaching").unwrap();
+        assert_eq!((s.0, p), (vec![0, 1, 2], 40));
+    }
 }

@@ -483,12 +483,14 @@ fn document(r: &ImitationReport) -> Result<Document> {
     })
 }
 
-/// Writes imitation.{md,csv,tex,json} and imitation.png into `out`.
-pub fn write(r: &ImitationReport, out: &Path) -> Result<()> {
-    document(r)?.write(out)?;
+/// Writes STEM.{md,csv,tex,json} and STEM.png into `out` (`stem`: imitation, or imitation-thorough).
+pub fn write(r: &ImitationReport, out: &Path, stem: &str) -> Result<()> {
+    let mut doc = document(r)?;
+    doc.stem = stem.to_string();
+    doc.write(out)?;
     let sim: Vec<(String, BTreeMap<String, f64>, f64)> =
         r.methods.iter().map(|m| (m.name.clone(), m.success_pct.clone(), m.average)).collect();
     let pap: Vec<(String, BTreeMap<String, f64>, f64)> =
         r.paper.iter().map(|m| (m.name.clone(), m.success_pct.clone(), m.average)).collect();
-    crate::report::figure::success_bars(&r.tasks, &sim, &pap, &out.join("imitation.png"))
+    crate::report::figure::success_bars(&r.tasks, &sim, &pap, &out.join(format!("{stem}.png")))
 }

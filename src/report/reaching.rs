@@ -481,7 +481,34 @@ fn document(r: &ReachingReport) -> Result<Document> {
     })
 }
 
-/// Writes reaching.{md,csv,tex,json} into `out`.
-pub fn write(r: &ReachingReport, out: &Path) -> Result<()> {
-    document(r)?.write(out)
+/// Writes STEM.{md,csv,tex,json} and the figure STEM.png into `out` (`stem`: reaching, or
+/// reaching-thorough).
+pub fn write(r: &ReachingReport, out: &Path, stem: &str) -> Result<()> {
+    let mut doc = document(r)?;
+    doc.stem = stem.to_string();
+    doc.write(out)?;
+    let bars = |value: &dyn Fn(&Episode) -> f64, mean: &dyn Fn(&MethodRow) -> f64, paper: &dyn Fn(&PaperRow) -> f64| {
+        r.methods
+            .iter()
+            .map(|m| {
+                // Each object's mean over its poses (and seeds): the whisker spans them.
+                let per: Vec<f64> = r
+                    .objects
+                    .iter()
+                    .filter_map(|o| {
+                        let v: Vec<f64> =
+                            r.episodes.iter().filter(|e| &e.object == o && e.method == m.name).map(value).collect();
+                        (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+                    })
+                    .collect();
+                let lo = per.iter().copied().fold(f64::INFINITY, f64::min);
+                let hi = per.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                let p = r.paper.iter().find(|p| p.name == m.name).map(paper);
+                (m.name.clone(), (mean(m), lo, hi), p)
+            })
+            .collect::<Vec<_>>()
+    };
+    let pos = bars(&|e| e.pos_mm, &|m| m.pos_mm.mean, &|p| p.pos_mm.mean);
+    let ori = bars(&|e| e.ori_deg, &|m| m.ori_deg.mean, &|p| p.ori_deg.mean);
+    crate::report::figure::error_bars(&pos, &ori, &out.join(format!("{stem}.png")))
 }
