@@ -44,10 +44,14 @@ impl Default for TrainConfig {
             net: Default::default(),
             adam: Default::default(),
             batch_size: 32,
-            max_epochs: 30,
-            patience: 6,
-            lr_patience: 2,
-            smoothing: 1.0,
+            // Chosen on the reaching objects only (issue 11, README "f's training schedule"):
+            // against 30 epochs / patience 6 / LR patience 2 on the raw validation loss, this
+            // lowered every Table I method's mean position error (Visual Servoing −2.6 mm, p = 0.01;
+            // Best Image (Dropout) −2.9 mm, p = 0.003) at about twice the training time.
+            max_epochs: 60,
+            patience: 10,
+            lr_patience: 4,
+            smoothing: 0.3,
             val_fraction: 0.2,
             jitter: 0.1,
             predicted: Default::default(),

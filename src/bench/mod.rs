@@ -3,6 +3,7 @@
 //! (Table I) and `bench imitation` (Table II). The tables themselves are written by
 //! [`crate::report`].
 
+pub mod ablation;
 pub mod approach;
 pub mod imitation;
 pub mod plan;

@@ -190,6 +190,69 @@ fn summary(p: &Provenance, findings: &[crate::report::Finding]) {
     );
 }
 
+/// `c2f bench ablation`'s options.
+#[derive(Debug, clap::Args)]
+pub struct AblationArgs {
+    /// Comma-separated factors (default: all): d-size, budget, width, jitter, mc-k, e-size.
+    #[arg(long, value_delimiter = ',')]
+    pub factors: Option<Vec<String>>,
+    /// Comma-separated reaching objects (default: mug, stapler, kettle).
+    #[arg(long, value_delimiter = ',')]
+    pub objects: Option<Vec<String>>,
+    /// Test poses per object.
+    #[arg(long, default_value_t = 10)]
+    pub poses: usize,
+    /// Also the costly levels (200 D trajectories, twice the epochs, 200 E trajectories).
+    #[arg(long)]
+    pub full: bool,
+    /// Output directory of ablations.{md,csv,json,png}.
+    #[arg(long, default_value = "results")]
+    pub out: PathBuf,
+    /// Seeds, trajectories, --quick and cache.
+    #[command(flatten)]
+    pub common: LearnArgs,
+}
+
+/// `c2f bench ablation`.
+pub fn ablation(mut cfg: Config, a: &AblationArgs) -> anyhow::Result<()> {
+    use crate::bench::ablation::{self, AblationOptions, FACTORS};
+    let t0 = Instant::now();
+    let cache = open_cache(a.common.apply(&mut cfg)?, &a.out, false, None)?;
+    let seeds = a.common.seeds()?;
+    if a.poses == 0 {
+        anyhow::bail!("--poses must be at least 1");
+    }
+    let mut started = Provenance::new(&cfg, a.common.seed, &seeds.0);
+    started.smoke = a.common.quick;
+    let objects = a.objects.clone().unwrap_or_else(|| vec!["mug".into(), "stapler".into(), "kettle".into()]);
+    let opts = AblationOptions {
+        objects: objects.clone(),
+        poses: if a.common.quick { a.poses.min(2) } else { a.poses },
+        seed: a.common.seed,
+        seeds: seeds.clone(),
+        factors: a.factors.clone().unwrap_or_else(|| FACTORS.iter().map(|s| s.to_string()).collect()),
+        full: a.full,
+    };
+    let runs = with_bars(cfg.collect.trajectories_d as u64, |hooks| ablation::run(&cfg, &opts, &cache, hooks))?;
+    let stages: Vec<(String, f64)> = vec![(
+        "collect + train + evaluate".into(),
+        runs.iter().flat_map(|f| &f.levels).flat_map(|l| l.run.stages.iter().map(|(_, t)| t)).sum(),
+    )];
+    let prov = provenance(started, &stages, t0, &cache);
+    let r = crate::report::ablation::report(&runs, &objects, opts.poses, &seeds.0, prov);
+    crate::report::ablation::write(&r, &a.out)?;
+    for f in &r.factors {
+        println!("{}:", f.name);
+        for l in &f.levels {
+            let fp = &l.methods[1];
+            println!("  {:48} Filtering (Prior) {:6.1} mm {:5.1}°", l.label, fp.pos_mm.mean, fp.ori_deg.mean);
+        }
+    }
+    summary(&r.provenance, &r.findings);
+    println!("wrote {}/ablations.{{md,csv,json,png}}", a.out.display());
+    Ok(())
+}
+
 /// The seeds, poses and output stem of a bench: the paper's protocol (`default_poses.0` poses,
 /// `--seed` alone), or with `--thorough` 5 seeds and `default_poses.1` poses into
 /// `STEM-thorough.*`; explicit `--seeds` / `--poses` win.

@@ -132,6 +132,9 @@ pub enum BenchCommand {
     Reaching(bench::ReachingArgs),
     /// Table II: the full method on the eight tasks (the project's main job).
     Imitation(bench::ImitationArgs),
+    /// One factor at a time on the reaching objects (D size, budget, width, jitter, K, E size):
+    /// results/ablations.{md,csv,json,png}.
+    Ablation(bench::AblationArgs),
 }
 
 /// Options shared by the learning commands.
@@ -225,6 +228,12 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Bench(BenchCommand::Imitation(args)) => bench::imitation(cfg, &args, false),
         Command::Merge(BenchCommand::Reaching(args)) => bench::reaching(cfg, &args, true),
         Command::Merge(BenchCommand::Imitation(args)) => bench::imitation(cfg, &args, true),
+        Command::Bench(BenchCommand::Ablation(args)) => bench::ablation(cfg, &args),
+        Command::Merge(BenchCommand::Ablation(_)) => {
+            anyhow::bail!(
+                "an ablation runs in one process (no --shard), so there is nothing to merge; run `c2f bench ablation`"
+            )
+        }
         Command::Collect { scene, kind, common } => {
             let mut cfg = cfg;
             let cache = crate::cache::Cache::new(common.apply(&mut cfg)?).with_notify(Box::new(|m| eprintln!("{m}")));

@@ -188,3 +188,56 @@ pub fn error_bars(pos: &[ErrorBar], ori: &[ErrorBar], path: &Path) -> Result<()>
     }
     crate::files::commit(&tmp, path)
 }
+
+/// One curve: its name and (x, mean, interval low, interval high) points.
+pub type Series = (String, Vec<(f64, f64, f64, f64)>);
+
+/// Draws curves with interval whiskers over a logarithmic x axis to `path` (PNG, written
+/// atomically), the legend beside the plot.
+pub fn curve(title: &str, x_desc: &str, y_desc: &str, series: &[Series], path: &Path) -> Result<()> {
+    register_font();
+    let tmp = crate::files::temp_sibling(path);
+    {
+        let root = BitMapBackend::new(&tmp, (1100, 560)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let (area, side) = root.split_horizontally(820);
+        let pts = series.iter().flat_map(|(_, p)| p.iter()).filter(|p| p.0 > 0.0 && p.1.is_finite());
+        let (mut x0, mut x1, mut y1) = (f64::INFINITY, 0.0f64, 1.0f64);
+        for p in pts {
+            x0 = x0.min(p.0);
+            x1 = x1.max(p.0);
+            y1 = y1.max(if p.3.is_finite() { p.3 } else { p.1 });
+        }
+        if !x0.is_finite() {
+            (x0, x1) = (1.0, 10.0);
+        }
+        let mut chart = ChartBuilder::on(&area)
+            .caption(title, ("sans-serif", 20))
+            .margin(15)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d((x0 / 1.3..x1 * 1.3).log_scale(), 0.0..y1 * 1.08)
+            .map_err(err)?;
+        chart.configure_mesh().x_desc(x_desc).y_desc(y_desc).label_style(("sans-serif", 14)).draw().map_err(err)?;
+        let mut items = Vec::new();
+        for (k, (name, p)) in series.iter().enumerate() {
+            let color = COLORS[k % COLORS.len()];
+            let p: Vec<(f64, f64, f64, f64)> = p.iter().copied().filter(|p| p.0 > 0.0 && p.1.is_finite()).collect();
+            let line: Vec<(f64, f64)> = p.iter().map(|q| (q.0, q.1)).collect();
+            chart.draw_series(std::iter::once(PathElement::new(line, color.stroke_width(2)))).map_err(err)?;
+            chart.draw_series(p.iter().map(|q| Circle::new((q.0, q.1), 4, color.filled()))).map_err(err)?;
+            chart
+                .draw_series(
+                    p.iter()
+                        .filter(|q| q.2.is_finite() && q.3.is_finite())
+                        .map(|q| PathElement::new(vec![(q.0, q.2), (q.0, q.3)], color.stroke_width(1))),
+                )
+                .map_err(err)?;
+            items.push((name.clone(), color));
+        }
+        items.push(("bars: 95 % bootstrap interval".to_string(), WHITE));
+        legend(&side, &items)?;
+        root.present().map_err(err)?;
+    }
+    crate::files::commit(&tmp, path)
+}

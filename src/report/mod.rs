@@ -13,6 +13,7 @@ use serde::{Deserialize, Serialize};
 use crate::error::{Error, Result};
 use crate::report::stats::{Comparison, Verdict};
 
+pub mod ablation;
 pub mod figure;
 pub mod imitation;
 pub mod paper;

@@ -1,0 +1,243 @@
+//! `bench ablation`: the experiments that explain f, one factor at a time on the reaching
+//! objects with Table I's metrics: the size of D (the paper: the method "can automatically
+//! improve in performance with more data collection"), the training budget, the network width
+//! (this harness's vs the author's), colour jitter, the MC-dropout sample count K, and the size
+//! of E (g's error at the bottleneck height against f's).
+//!
+//! Every level is a whole `bench reaching` run ([`crate::bench::reaching::run`]) of the chosen
+//! objects with one setting changed from the base configuration, so its units live in the same
+//! cache as Table I's: the base level of every factor is Table I's own units, and a rerun, or a
+//! later run at full scale, reuses whatever was built. RGB-D input is not a factor yet: the
+//! networks take RGB only.
+
+use crate::bench::plan::Seeds;
+use crate::bench::reaching::{self, ReachingOptions, ReachingRun};
+use crate::bench::units::{at_h, network, AtH, Code};
+use crate::bench::Hooks;
+use crate::cache::Cache;
+use crate::config::Config;
+use crate::error::{Error, Result};
+use crate::estimate::Method;
+use crate::hash::sub_seed;
+use crate::tasks::poses::PoseRange;
+use crate::tasks::reach::ReachObject;
+use crate::tasks::setup::ReachSetup;
+
+/// One setting of a factor.
+#[derive(Debug, Clone)]
+pub struct Level {
+    /// "50 trajectories".
+    pub label: String,
+    /// The number on a curve's x axis (trajectories, epochs, K, …).
+    pub value: f64,
+    /// The configuration of this level.
+    pub cfg: Config,
+    /// MC-dropout samples K.
+    pub mc_samples: usize,
+}
+
+/// A factor and its levels; `base` is the level equal to the base configuration.
+#[derive(Debug, Clone)]
+pub struct Factor {
+    /// Command-line name ("d-size").
+    pub name: &'static str,
+    /// What it varies, for the report.
+    pub what: &'static str,
+    /// The levels, in order.
+    pub levels: Vec<Level>,
+    /// Index of the level equal to the base configuration.
+    pub base: usize,
+}
+
+/// Every factor's name, in report order.
+pub const FACTORS: [&str; 6] = ["d-size", "budget", "width", "jitter", "mc-k", "e-size"];
+
+/// The methods whose errors an ablation reports (f alone, and fused with each uncertainty that
+/// does not need a second network).
+pub const METHODS: [Method; 3] = [Method::VisualServoing, Method::FilteringPrior, Method::FilteringDropout];
+
+/// The factors over `base` (the default levels; `full` adds the costly ones: 200 trajectories,
+/// 120 epochs, 200 E trajectories).
+pub fn factors(base: &Config, full: bool) -> Vec<Factor> {
+    let level = |label: String, value: f64, f: &dyn Fn(&mut Config)| {
+        let mut cfg = base.clone();
+        f(&mut cfg);
+        Level { label, value, cfg, mc_samples: 50 }
+    };
+    let with_base = |name, what, mut levels: Vec<Level>| {
+        let base_at = levels.iter().position(|l| l.cfg == *base && l.mc_samples == 50);
+        let base_at = match base_at {
+            Some(i) => i,
+            None => {
+                levels.push(Level { label: "base".into(), value: f64::NAN, cfg: base.clone(), mc_samples: 50 });
+                levels.len() - 1
+            }
+        };
+        Factor { name, what, levels, base: base_at }
+    };
+    let mut d_sizes = vec![10, 25, 50, 100];
+    let mut epochs = vec![10, 20, base.train.max_epochs];
+    let mut e_sizes = vec![25, 50, 100];
+    if full {
+        d_sizes.push(200);
+        epochs.push(2 * base.train.max_epochs);
+        e_sizes.push(200);
+    }
+    epochs.sort_unstable();
+    epochs.dedup();
+    let d: Vec<Level> = d_sizes
+        .iter()
+        .map(|&n| level(format!("{n} trajectories"), n as f64, &|c| c.collect.trajectories_d = n))
+        .collect();
+    let b: Vec<Level> =
+        epochs.iter().map(|&n| level(format!("at most {n} epochs"), n as f64, &|c| c.train.max_epochs = n)).collect();
+    let w = vec![
+        level("this harness's (conv 16/32/32/64, FC 256/128/64)".into(), 0.0, &|c| {
+            c.train.net.channels = [16, 32, 32, 64];
+            c.train.net.hidden = [256, 128, 64];
+        }),
+        level("the author's (conv 32/48/64/128, FC 200/200/200)".into(), 1.0, &|c| {
+            c.train.net.channels = [32, 48, 64, 128];
+            c.train.net.hidden = [200, 200, 200];
+        }),
+    ];
+    let j = vec![
+        level("no jitter".into(), 0.0, &|c| c.train.jitter = 0.0),
+        level("±0.1 per channel (the author's)".into(), 0.1, &|c| c.train.jitter = 0.1),
+    ];
+    let k = [50usize, 1000]
+        .iter()
+        .map(|&k| Level { mc_samples: k, ..level(format!("K = {k}"), k as f64, &|_| {}) })
+        .collect();
+    let e: Vec<Level> = e_sizes
+        .iter()
+        .map(|&n| level(format!("{n} E trajectories"), n as f64, &|c| c.collect.trajectories_e = n))
+        .collect();
+    vec![
+        with_base("d-size", "trajectories in D (f's training data)", d),
+        with_base("budget", "most training epochs (early stopping as configured)", b),
+        with_base("width", "network width", w),
+        with_base("jitter", "colour jitter in training", j),
+        with_base("mc-k", "MC-dropout samples K per image (the paper: 50; the author's code: 1000)", k),
+        with_base("e-size", "trajectories in E (g's training data): g against f at h", e),
+    ]
+}
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct AblationOptions {
+    /// Reaching objects.
+    pub objects: Vec<String>,
+    /// Test poses per object.
+    pub poses: usize,
+    /// Seed of the bottlenecks and test poses.
+    pub seed: u64,
+    /// Training seeds.
+    pub seeds: Seeds,
+    /// Factors to run (names from [`FACTORS`]).
+    pub factors: Vec<String>,
+    /// The costly levels too.
+    pub full: bool,
+}
+
+/// One level's measurements.
+#[derive(Debug, Clone)]
+pub struct LevelRun {
+    /// The level.
+    pub level: Level,
+    /// Its `bench reaching` run (the three [`METHODS`]).
+    pub run: ReachingRun,
+    /// For E's size: f and g at h per object and seed.
+    pub at_h: Vec<(String, u64, AtH)>,
+}
+
+/// A factor's runs.
+#[derive(Debug, Clone)]
+pub struct FactorRun {
+    /// The factor.
+    pub factor: Factor,
+    /// One per level, in order.
+    pub levels: Vec<LevelRun>,
+}
+
+/// Runs the selected factors, level by level (each level's units reused from `cache` when
+/// they are there).
+pub fn run(base: &Config, opts: &AblationOptions, cache: &Cache, hooks: &Hooks) -> Result<Vec<FactorRun>> {
+    let all = factors(base, opts.full);
+    for f in &opts.factors {
+        if !FACTORS.contains(&f.as_str()) {
+            return Err(Error::Invalid(format!("unknown ablation factor '{f}'; use any of {}", FACTORS.join(", "))));
+        }
+    }
+    if opts.objects.is_empty() {
+        return Err(Error::Invalid("an ablation needs at least one reaching object (--objects)".into()));
+    }
+    for l in all.iter().flat_map(|f| &f.levels) {
+        l.cfg
+            .validate()
+            .map_err(|m| Error::Config { source_name: format!("ablation level '{}'", l.label), message: m })?;
+    }
+    let mut out = Vec::new();
+    for factor in all.into_iter().filter(|f| opts.factors.iter().any(|n| n == f.name)) {
+        let mut levels = Vec::new();
+        for level in &factor.levels {
+            (hooks.stage)(&format!("ablation {}: {}", factor.name, level.label));
+            let ro = ReachingOptions {
+                objects: opts.objects.clone(),
+                object_files: vec![],
+                poses: opts.poses,
+                seed: opts.seed,
+                seeds: opts.seeds.clone(),
+                methods: METHODS.to_vec(),
+                mc_samples: level.mc_samples,
+                shard: None,
+                pose_range: PoseRange::Full,
+            };
+            let run = reaching::run(&level.cfg, &ro, cache, hooks)?
+                .ok_or_else(|| Error::Invalid("an ablation level ran as a shard".into()))?;
+            let mut hs = Vec::new();
+            if factor.name == "e-size" {
+                let code = Code::built();
+                for name in &opts.objects {
+                    let setup =
+                        ReachSetup::new(ReachObject::named(name)?, &level.cfg.world(), sub_seed(opts.seed, name))?;
+                    for &s in &opts.seeds.0 {
+                        let (f, fu, _) = network(cache, code, &setup, &level.cfg, "f", s, hooks)?;
+                        let (g, gu, _) = network(cache, code, &setup, &level.cfg, "g", s, hooks)?;
+                        hs.push((name.clone(), s, at_h(cache, code, &setup, &level.cfg, s, (&f, &fu), (&g, &gu))?));
+                    }
+                }
+            }
+            levels.push(LevelRun { level: level.clone(), run, at_h: hs });
+        }
+        out.push(FactorRun { factor, levels });
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_factor_changes_one_setting_and_holds_the_base_level() {
+        let base = Config::default();
+        let fs = factors(&base, false);
+        assert_eq!(fs.iter().map(|f| f.name).collect::<Vec<_>>(), FACTORS.to_vec());
+        for f in &fs {
+            let b = &f.levels[f.base];
+            assert!(b.cfg == base && b.mc_samples == 50, "{}: the base level is not the base configuration", f.name);
+            for l in &f.levels {
+                assert!(l.cfg.validate().is_ok(), "{}: {}", f.name, l.label);
+            }
+        }
+        let d = &fs[0];
+        let sizes: Vec<usize> = d.levels.iter().map(|l| l.cfg.collect.trajectories_d).collect();
+        assert_eq!(sizes, vec![10, 25, 50, 100]);
+        assert!(factors(&base, true)[0].levels.iter().any(|l| l.cfg.collect.trajectories_d == 200));
+        // Only D's size differs between D-size levels.
+        let mut a = d.levels[0].cfg.clone();
+        a.collect.trajectories_d = base.collect.trajectories_d;
+        assert_eq!(a, base);
+    }
+}

@@ -1,0 +1,356 @@
+//! The ablation report (`results/ablations.{md,csv,json,png}`): per factor and level, f's
+//! validation error and Table I's errors of Visual Servoing and Filtering (mean over objects,
+//! hierarchical bootstrap interval), each level against the base level by a paired test, g
+//! against f at h for E's size, and the data-efficiency curve.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::bench::ablation::{FactorRun, LevelRun, METHODS};
+use crate::bench::reaching::Episode;
+use crate::error::Result;
+use crate::report::stats::{bootstrap_interval, compare_values, stratified_mean_difference, Comparison, Pair};
+use crate::report::{comparison_text, csv_field, fmt1, Finding, Provenance};
+
+/// A mean with its 95 % interval.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Estimate {
+    /// Mean over objects (of each object's mean over seeds and poses).
+    pub mean: f64,
+    /// Hierarchical bootstrap interval (seeds, then poses within objects).
+    pub interval: (f64, f64),
+}
+
+impl Estimate {
+    fn text(&self) -> String {
+        format!("{} [{}–{}]", fmt1(self.mean), fmt1(self.interval.0), fmt1(self.interval.1))
+    }
+}
+
+/// One method at one level.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct MethodSummary {
+    /// Method name.
+    pub method: String,
+    /// Position error, mm.
+    pub pos_mm: Estimate,
+    /// Orientation error, degrees.
+    pub ori_deg: Estimate,
+}
+
+/// One level's summary.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct LevelSummary {
+    /// The level.
+    pub label: String,
+    /// Its x value.
+    pub value: f64,
+    /// This level is the base configuration.
+    pub base: bool,
+    /// f's validation RMS (x mm, y mm, yaw °), mean over objects and seeds.
+    pub f_val_rms: [f64; 3],
+    /// Each method's errors.
+    pub methods: Vec<MethodSummary>,
+    /// Filtering (Prior)'s position error against the base level (absent for the base).
+    pub against_base: Option<Comparison>,
+    /// For E's size: f's and g's RMS at h (x mm, y mm, yaw °), mean over objects and seeds.
+    pub at_h: Option<([f64; 3], [f64; 3])>,
+    /// Collection and training time of the level's new units, s.
+    pub train_s: f64,
+}
+
+/// One factor's summary.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct FactorSummary {
+    /// Name.
+    pub name: String,
+    /// What it varies.
+    pub what: String,
+    /// Levels in order.
+    pub levels: Vec<LevelSummary>,
+}
+
+/// The whole report.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct AblationReport {
+    /// Where it came from.
+    pub provenance: Provenance,
+    /// Objects.
+    pub objects: Vec<String>,
+    /// Test poses per object.
+    pub poses: usize,
+    /// Training seeds.
+    pub seeds: Vec<u64>,
+    /// Factors.
+    pub factors: Vec<FactorSummary>,
+    /// The data-efficiency finding (when D's size ran).
+    pub findings: Vec<Finding>,
+}
+
+fn pairs(
+    a: Option<&[Episode]>,
+    b: &[Episode],
+    method: &str,
+    objects: &[String],
+    seeds: &[u64],
+    ori: bool,
+) -> Vec<Pair> {
+    let value = |e: &Episode| if ori { e.ori_deg } else { e.pos_mm };
+    b.iter()
+        .filter(|e| e.method == method)
+        .filter_map(|e| {
+            let base = match a {
+                Some(a) => value(
+                    a.iter()
+                        .find(|x| x.method == method && x.object == e.object && x.seed == e.seed && x.pose == e.pose)?,
+                ),
+                None => 0.0,
+            };
+            Some(Pair {
+                stratum: objects.iter().position(|o| *o == e.object)?,
+                seed: seeds.iter().position(|s| *s == e.seed)?,
+                a: base,
+                b: value(e),
+            })
+        })
+        .collect()
+}
+
+fn estimate(eps: &[Episode], method: &str, objects: &[String], seeds: &[u64], ori: bool) -> Estimate {
+    let p = pairs(None, eps, method, objects, seeds, ori);
+    Estimate { mean: stratified_mean_difference(&p), interval: bootstrap_interval(&p, 0xAB1A) }
+}
+
+fn mean3(v: impl Iterator<Item = [f64; 3]>) -> [f64; 3] {
+    let (mut s, mut n) = ([0.0; 3], 0usize);
+    for a in v {
+        for k in 0..3 {
+            s[k] += a[k];
+        }
+        n += 1;
+    }
+    s.map(|x| x / n.max(1) as f64)
+}
+
+fn summarise(l: &LevelRun, base: &LevelRun, is_base: bool, objects: &[String], seeds: &[u64]) -> LevelSummary {
+    let eps = &l.run.episodes;
+    let methods = METHODS
+        .iter()
+        .map(|m| MethodSummary {
+            method: m.name().to_string(),
+            pos_mm: estimate(eps, m.name(), objects, seeds, false),
+            ori_deg: estimate(eps, m.name(), objects, seeds, true),
+        })
+        .collect();
+    let fp = crate::estimate::Method::FilteringPrior.name();
+    let against_base = (!is_base).then(|| {
+        let p = pairs(Some(&base.run.episodes), eps, fp, objects, seeds, false);
+        compare_values(&format!("{fp} position error, {} − base", l.level.label), "mm", &p, false, 0xAB1B)
+    });
+    let at_h = (!l.at_h.is_empty())
+        .then(|| (mean3(l.at_h.iter().map(|(_, _, h)| h.f)), mean3(l.at_h.iter().map(|(_, _, h)| h.g))));
+    LevelSummary {
+        label: l.level.label.clone(),
+        value: l.level.value,
+        base: is_base,
+        f_val_rms: mean3(l.run.object_info.iter().map(|o| o.val_rms)),
+        methods,
+        against_base,
+        at_h,
+        train_s: l.run.stages.iter().filter(|(s, _)| s != "evaluate").map(|(_, t)| t).sum(),
+    }
+}
+
+/// The report of a finished ablation.
+pub fn report(
+    runs: &[FactorRun],
+    objects: &[String],
+    poses: usize,
+    seeds: &[u64],
+    provenance: Provenance,
+) -> AblationReport {
+    let mut factors = Vec::new();
+    let mut findings = Vec::new();
+    for fr in runs {
+        let base = &fr.levels[fr.factor.base];
+        let levels: Vec<LevelSummary> = fr
+            .levels
+            .iter()
+            .enumerate()
+            .map(|(i, l)| summarise(l, base, i == fr.factor.base, objects, seeds))
+            .collect();
+        if fr.factor.name == "d-size" {
+            // "Can automatically improve in performance with more data collection": each larger
+            // D against the next smaller one, on Filtering (Prior)'s position error.
+            let fp = crate::estimate::Method::FilteringPrior.name();
+            let comps: Vec<Comparison> = fr
+                .levels
+                .windows(2)
+                .map(|w| {
+                    let p = pairs(Some(&w[0].run.episodes), &w[1].run.episodes, fp, objects, seeds, false);
+                    compare_values(
+                        &format!("{fp} position error, {} − {}", w[1].level.label, w[0].level.label),
+                        "mm",
+                        &p,
+                        false,
+                        0xAB1C,
+                    )
+                })
+                .collect();
+            let curve: Vec<String> =
+                levels.iter().map(|l| format!("{}: {} mm", l.label, fmt1(l.methods[1].pos_mm.mean))).collect();
+            findings.push(Finding::new(
+                "More data collection improves f (each larger D lowers Filtering (Prior)'s position error)",
+                format!("mean position error of Filtering (Prior): {}", curve.join(", ")),
+                comps,
+                vec![],
+            ));
+        }
+        factors.push(FactorSummary { name: fr.factor.name.to_string(), what: fr.factor.what.to_string(), levels });
+    }
+    AblationReport { provenance, objects: objects.to_vec(), poses, seeds: seeds.to_vec(), factors, findings }
+}
+
+fn markdown(r: &AblationReport) -> String {
+    let mut s = r.provenance.markdown();
+    s.push_str(&format!(
+        "\n# Ablations: what f's accuracy depends on\n\n{} reaching objects ({}) × {} test poses × {} training seed(s) ({}) per level; \
+         one setting changed at a time from the base configuration (marked *base*). Errors as in Table I (final tcp \
+         pose against the true bottleneck), mean over objects with a 95 % hierarchical bootstrap interval; *vs base*: \
+         Filtering (Prior)'s position error, the level minus the base level on the same poses (stratified sign-flip \
+         test). f val: f's validation RMS x mm, y mm, yaw °. Test poses over the whole task space. RGB-D input is not \
+         a factor yet (the networks take RGB only). `c2f bench ablation --full` adds the costly levels.\n\n",
+        r.objects.len(),
+        r.objects.join(", "),
+        r.poses,
+        r.seeds.len(),
+        r.seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(",")
+    ));
+    if !r.findings.is_empty() {
+        s.push_str("## Finding\n\n");
+        for f in &r.findings {
+            s.push_str(&format!("- **{}** — {}: {}\n", r.provenance.verdict(f), f.claim, f.evidence));
+            for c in &f.comparisons {
+                s.push_str(&format!("  - {}\n", comparison_text(c)));
+            }
+        }
+        s.push_str("\n![data efficiency](ablations.png)\n\n");
+    }
+    for f in &r.factors {
+        s.push_str(&format!("## {} — {}\n\n", f.name, f.what));
+        let at_h = f.levels.iter().any(|l| l.at_h.is_some());
+        s.push_str("| level | f val | ");
+        for m in METHODS {
+            s.push_str(&format!("{} mm | {} ° | ", m.name(), m.name()));
+        }
+        s.push_str(if at_h { "f at h | g at h | " } else { "" });
+        s.push_str("vs base (Filtering (Prior), mm) | train s |\n|");
+        s.push_str(&" --- |".repeat(2 + 2 * METHODS.len() + if at_h { 2 } else { 0 } + 2));
+        s.push('\n');
+        for l in &f.levels {
+            let v = |a: &[f64; 3]| format!("{:.1}, {:.1}, {:.1}", a[0], a[1], a[2]);
+            s.push_str(&format!("| {}{} | {} | ", l.label, if l.base { " (*base*)" } else { "" }, v(&l.f_val_rms)));
+            for m in &l.methods {
+                s.push_str(&format!("{} | {} | ", m.pos_mm.text(), m.ori_deg.text()));
+            }
+            if at_h {
+                match &l.at_h {
+                    Some((fh, gh)) => s.push_str(&format!("{} | {} | ", v(fh), v(gh))),
+                    None => s.push_str("– | – | "),
+                }
+            }
+            let vs = l
+                .against_base
+                .as_ref()
+                .map(|c| {
+                    format!(
+                        "{:+.1} [{:+.1}, {:+.1}], p = {}: {}",
+                        c.effect,
+                        c.interval.0,
+                        c.interval.1,
+                        crate::report::fmt_p(c.p),
+                        if c.verdict == crate::report::stats::Verdict::Holds {
+                            "lower"
+                        } else if c.verdict == crate::report::stats::Verdict::DoesNotHold {
+                            "higher"
+                        } else {
+                            "no significant difference"
+                        }
+                    )
+                })
+                .unwrap_or_else(|| "–".into());
+            s.push_str(&format!("{vs} | {:.0} |\n", l.train_s));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn csv(r: &AblationReport) -> String {
+    let mut s = r.provenance.comment("#");
+    s.push_str("factor,level,value,base,method,pos_mm,pos_lo,pos_hi,ori_deg,ori_lo,ori_hi,f_val_x_mm,f_val_y_mm,f_val_yaw_deg\n");
+    for f in &r.factors {
+        for l in &f.levels {
+            for m in &l.methods {
+                s.push_str(&format!(
+                    "{},{},{},{},{},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3},{:.3}\n",
+                    f.name,
+                    csv_field(&l.label),
+                    l.value,
+                    l.base,
+                    csv_field(&m.method),
+                    m.pos_mm.mean,
+                    m.pos_mm.interval.0,
+                    m.pos_mm.interval.1,
+                    m.ori_deg.mean,
+                    m.ori_deg.interval.0,
+                    m.ori_deg.interval.1,
+                    l.f_val_rms[0],
+                    l.f_val_rms[1],
+                    l.f_val_rms[2]
+                ));
+            }
+        }
+    }
+    s
+}
+
+/// Writes ablations.{md,csv,json} and, when D's size ran, the data-efficiency curve
+/// ablations.png into `out` (atomically).
+pub fn write(r: &AblationReport, out: &Path) -> Result<()> {
+    use crate::files::write_atomic;
+    write_atomic(&out.join("ablations.md"), markdown(r).as_bytes())?;
+    write_atomic(&out.join("ablations.csv"), csv(r).as_bytes())?;
+    let json = serde_json::to_vec_pretty(r).map_err(|e| crate::error::Error::Invalid(e.to_string()))?;
+    write_atomic(&out.join("ablations.json"), &json)?;
+    if let Some(d) = r.factors.iter().find(|f| f.name == "d-size") {
+        let series: Vec<crate::report::figure::Series> = METHODS
+            .iter()
+            .enumerate()
+            .map(|(k, m)| {
+                let pts = d
+                    .levels
+                    .iter()
+                    .map(|l| {
+                        (
+                            l.value,
+                            l.methods[k].pos_mm.mean,
+                            l.methods[k].pos_mm.interval.0,
+                            l.methods[k].pos_mm.interval.1,
+                        )
+                    })
+                    .collect();
+                (m.name().to_string(), pts)
+            })
+            .collect();
+        crate::report::figure::curve(
+            "Data efficiency: f trained on more trajectories (reaching objects)",
+            "trajectories in D",
+            "mean position error, mm",
+            &series,
+            &out.join("ablations.png"),
+        )?;
+    }
+    Ok(())
+}
