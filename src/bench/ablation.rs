@@ -1,8 +1,9 @@
 //! `bench ablation`: the experiments that explain f, one factor at a time on the reaching
 //! objects with Table I's metrics: the size of D (the paper: the method "can automatically
 //! improve in performance with more data collection"), the training budget, the network width
-//! (this harness's vs the author's), colour jitter, the MC-dropout sample count K, and the size
-//! of E (g's error at the bottleneck height against f's).
+//! (this harness's vs the author's), colour jitter, the MC-dropout sample count K, the size of E
+//! (g's error at the bottleneck height against f's), and f's training schedule (the one chosen
+//! against the one before).
 //!
 //! Every level is a whole `bench reaching` run ([`crate::bench::reaching::run`]) of the chosen
 //! objects with one setting changed from the base configuration, so its units live in the same
@@ -50,7 +51,7 @@ pub struct Factor {
 }
 
 /// Every factor's name, in report order.
-pub const FACTORS: [&str; 6] = ["d-size", "budget", "width", "jitter", "mc-k", "e-size"];
+pub const FACTORS: [&str; 7] = ["d-size", "schedule", "budget", "width", "jitter", "mc-k", "e-size"];
 
 /// The methods whose errors an ablation reports (f alone, and fused with each uncertainty that
 /// does not need a second network).
@@ -101,6 +102,14 @@ pub fn factors(base: &Config, full: bool) -> Vec<Factor> {
             c.train.net.hidden = [200, 200, 200];
         }),
     ];
+    let sched = vec![
+        level("raw validation loss, 30 epochs, patience 6, LR patience 2 (before)".into(), 0.0, &|c| {
+            (c.train.smoothing, c.train.max_epochs, c.train.patience, c.train.lr_patience) = (1.0, 30, 6, 2);
+        }),
+        level("smoothed (0.3), 60 epochs, patience 10, LR patience 4".into(), 1.0, &|c| {
+            (c.train.smoothing, c.train.max_epochs, c.train.patience, c.train.lr_patience) = (0.3, 60, 10, 4);
+        }),
+    ];
     let j = vec![
         level("no jitter".into(), 0.0, &|c| c.train.jitter = 0.0),
         level("±0.1 per channel (the author's)".into(), 0.1, &|c| c.train.jitter = 0.1),
@@ -115,6 +124,7 @@ pub fn factors(base: &Config, full: bool) -> Vec<Factor> {
         .collect();
     vec![
         with_base("d-size", "trajectories in D (f's training data)", d),
+        with_base("schedule", "f's training schedule: what early stopping and the LR decay watch", sched),
         with_base("budget", "most training epochs (early stopping as configured)", b),
         with_base("width", "network width", w),
         with_base("jitter", "colour jitter in training", j),
@@ -232,6 +242,7 @@ mod tests {
             }
         }
         let d = &fs[0];
+        assert!(fs[1].levels[fs[1].base].label.starts_with("smoothed"), "the default schedule is the smoothed one");
         let sizes: Vec<usize> = d.levels.iter().map(|l| l.cfg.collect.trajectories_d).collect();
         assert_eq!(sizes, vec![10, 25, 50, 100]);
         assert!(factors(&base, true)[0].levels.iter().any(|l| l.cfg.collect.trajectories_d == 200));

@@ -193,7 +193,8 @@ fn summary(p: &Provenance, findings: &[crate::report::Finding]) {
 /// `c2f bench ablation`'s options.
 #[derive(Debug, clap::Args)]
 pub struct AblationArgs {
-    /// Comma-separated factors (default: all): d-size, budget, width, jitter, mc-k, e-size.
+    /// Comma-separated factors (default: all): d-size, schedule, budget, width, jitter, mc-k,
+    /// e-size.
     #[arg(long, value_delimiter = ',')]
     pub factors: Option<Vec<String>>,
     /// Comma-separated reaching objects (default: mug, stapler, kettle).

@@ -132,7 +132,8 @@ pub enum BenchCommand {
     Reaching(bench::ReachingArgs),
     /// Table II: the full method on the eight tasks (the project's main job).
     Imitation(bench::ImitationArgs),
-    /// One factor at a time on the reaching objects (D size, budget, width, jitter, K, E size):
+    /// One factor at a time on the reaching objects (D size, schedule, budget, width, jitter, K,
+    /// E size):
     /// results/ablations.{md,csv,json,png}.
     Ablation(bench::AblationArgs),
 }

@@ -52,8 +52,8 @@ pub struct LevelSummary {
     pub f_val_rms: [f64; 3],
     /// Each method's errors.
     pub methods: Vec<MethodSummary>,
-    /// Filtering (Prior)'s position error against the base level (absent for the base).
-    pub against_base: Option<Comparison>,
+    /// Each method's position error against the base level (empty for the base).
+    pub against_base: Vec<Comparison>,
     /// For E's size: f's and g's RMS at h (x mm, y mm, yaw °), mean over objects and seeds.
     pub at_h: Option<([f64; 3], [f64; 3])>,
     /// Collection and training time of the level's new units, s.
@@ -143,11 +143,23 @@ fn summarise(l: &LevelRun, base: &LevelRun, is_base: bool, objects: &[String], s
             ori_deg: estimate(eps, m.name(), objects, seeds, true),
         })
         .collect();
-    let fp = crate::estimate::Method::FilteringPrior.name();
-    let against_base = (!is_base).then(|| {
-        let p = pairs(Some(&base.run.episodes), eps, fp, objects, seeds, false);
-        compare_values(&format!("{fp} position error, {} − base", l.level.label), "mm", &p, false, 0xAB1B)
-    });
+    let against_base = if is_base {
+        vec![]
+    } else {
+        METHODS
+            .iter()
+            .map(|m| {
+                let p = pairs(Some(&base.run.episodes), eps, m.name(), objects, seeds, false);
+                compare_values(
+                    &format!("{} position error, {} − base", m.name(), l.level.label),
+                    "mm",
+                    &p,
+                    false,
+                    0xAB1B,
+                )
+            })
+            .collect()
+    };
     let at_h = (!l.at_h.is_empty())
         .then(|| (mean3(l.at_h.iter().map(|(_, _, h)| h.f)), mean3(l.at_h.iter().map(|(_, _, h)| h.g))));
     LevelSummary {
@@ -217,9 +229,10 @@ fn markdown(r: &AblationReport) -> String {
     s.push_str(&format!(
         "\n# Ablations: what f's accuracy depends on\n\n{} reaching objects ({}) × {} test poses × {} training seed(s) ({}) per level; \
          one setting changed at a time from the base configuration (marked *base*). Errors as in Table I (final tcp \
-         pose against the true bottleneck), mean over objects with a 95 % hierarchical bootstrap interval; *vs base*: \
-         Filtering (Prior)'s position error, the level minus the base level on the same poses (stratified sign-flip \
-         test). f val: f's validation RMS x mm, y mm, yaw °. Test poses over the whole task space. RGB-D input is not \
+         pose against the true bottleneck), mean over objects with a 95 % hierarchical bootstrap interval (training \
+         seeds, then poses within each object; the objects are strata, not resampled); *vs base*: each method's \
+         position error, the level minus the base level on the same poses, with its interval and stratified \
+         sign-flip p. f val: f's validation RMS x mm, y mm, yaw °. Test poses over the whole task space. RGB-D input is not \
          a factor yet (the networks take RGB only). `c2f bench ablation --full` adds the costly levels.\n\n",
         r.objects.len(),
         r.objects.join(", "),
@@ -245,7 +258,7 @@ fn markdown(r: &AblationReport) -> String {
             s.push_str(&format!("{} mm | {} ° | ", m.name(), m.name()));
         }
         s.push_str(if at_h { "f at h | g at h | " } else { "" });
-        s.push_str("vs base (Filtering (Prior), mm) | train s |\n|");
+        s.push_str("vs base: position error, mm | train s |\n|");
         s.push_str(&" --- |".repeat(2 + 2 * METHODS.len() + if at_h { 2 } else { 0 } + 2));
         s.push('\n');
         for l in &f.levels {
@@ -260,26 +273,27 @@ fn markdown(r: &AblationReport) -> String {
                     None => s.push_str("– | – | "),
                 }
             }
-            let vs = l
+            let vs: Vec<String> = l
                 .against_base
-                .as_ref()
-                .map(|c| {
+                .iter()
+                .zip(METHODS)
+                .map(|(c, m)| {
+                    let word = match c.verdict {
+                        crate::report::stats::Verdict::Holds => "lower",
+                        crate::report::stats::Verdict::DoesNotHold => "higher",
+                        crate::report::stats::Verdict::Inconclusive => "no significant difference",
+                    };
                     format!(
-                        "{:+.1} [{:+.1}, {:+.1}], p = {}: {}",
+                        "{}: {:+.1} [{:+.1}, {:+.1}], p = {} ({word})",
+                        m.name(),
                         c.effect,
                         c.interval.0,
                         c.interval.1,
-                        crate::report::fmt_p(c.p),
-                        if c.verdict == crate::report::stats::Verdict::Holds {
-                            "lower"
-                        } else if c.verdict == crate::report::stats::Verdict::DoesNotHold {
-                            "higher"
-                        } else {
-                            "no significant difference"
-                        }
+                        crate::report::fmt_p(c.p)
                     )
                 })
-                .unwrap_or_else(|| "–".into());
+                .collect();
+            let vs = if vs.is_empty() { "–".to_string() } else { vs.join("; ") };
             s.push_str(&format!("{vs} | {:.0} |\n", l.train_s));
         }
         s.push('\n');
