@@ -197,7 +197,8 @@ pub struct AblationArgs {
     /// e-size.
     #[arg(long, value_delimiter = ',')]
     pub factors: Option<Vec<String>>,
-    /// Comma-separated reaching objects (default: mug, stapler, kettle).
+    /// Comma-separated reaching objects (default: mug, kettle: the default run fits about an hour
+    /// on 2 cores).
     #[arg(long, value_delimiter = ',')]
     pub objects: Option<Vec<String>>,
     /// Test poses per object.
@@ -225,7 +226,7 @@ pub fn ablation(mut cfg: Config, a: &AblationArgs) -> anyhow::Result<()> {
     }
     let mut started = Provenance::new(&cfg, a.common.seed, &seeds.0);
     started.smoke = a.common.quick;
-    let objects = a.objects.clone().unwrap_or_else(|| vec!["mug".into(), "stapler".into(), "kettle".into()]);
+    let objects = a.objects.clone().unwrap_or_else(|| vec!["mug".into(), "kettle".into()]);
     let opts = AblationOptions {
         objects: objects.clone(),
         poses: if a.common.quick { a.poses.min(2) } else { a.poses },
