@@ -29,11 +29,16 @@ impl Default for CollectConfig {
             d_start_yaw_deg: 45.0,
             d_target_pos: 0.05,
             d_target_yaw_deg: 5.0,
-            e_start_pos: 0.06,
-            e_start_yaw_deg: 30.0,
-            e_target_pos: 0.02,
-            e_target_yaw_deg: 20.0,
-            e_moves: 1,
+            // Chosen by g's error at h against f's on the same held-out views (the at-h check),
+            // never by success (issue 11, README "Learning f and g"): against the earlier ±6 cm /
+            // ±30° starts, ±2 cm / ±20° targets and one move, this E lowered g's mean error at h
+            // on all eight tasks (2.1–4.1 mm against 2.4–4.3 mm), and against the same region
+            // with one move on seven of eight.
+            e_start_pos: 0.03,
+            e_start_yaw_deg: 15.0,
+            e_target_pos: 0.015,
+            e_target_yaw_deg: 10.0,
+            e_moves: 3,
         }
     }
 }
