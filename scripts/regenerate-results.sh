@@ -7,3 +7,4 @@ cd "$(dirname "$0")/.."
 cargo run --release -- tasks-report
 cargo run --release -- bench reaching
 cargo run --release -- bench imitation
+cargo run --release -- bench ablation   # about an hour on 2 cores
