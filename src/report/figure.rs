@@ -79,13 +79,9 @@ pub fn success_bars(tasks: &[String], sim: &[Bars], paper: &[Bars], path: &Path)
                 .draw()
                 .map_err(err)?;
             for (i, t) in tasks.iter().enumerate() {
-                chart
-                    .draw_series(std::iter::once(Text::new(
-                        t.clone(),
-                        (i as f64 + 0.3, -2.0),
-                        ("sans-serif", 15).into_font(),
-                    )))
-                    .map_err(err)?;
+                // Task names under the axis, in backend pixels (not over the bars).
+                let (px, py) = chart.backend_coord(&(i as f64 + 0.3, 0.0));
+                root.draw(&Text::new(t.clone(), (px, py + 6), ("sans-serif", 15).into_font())).map_err(err)?;
             }
             let nm = rows.len().max(1) as f64;
             let w = 0.8 / nm;
