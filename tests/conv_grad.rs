@@ -266,3 +266,39 @@ fn whole_net_fast_matches_stock() {
         assert_eq!(pf.dim(D::Minus1).unwrap(), 4);
     }
 }
+
+#[test]
+fn any_batch_on_any_thread_count_gives_the_single_thread_result() {
+    // 5 images on 4 threads split into chunks of 2, 2, 1: three tasks, not four (a fourth,
+    // empty task once indexed past the batch and panicked). Training step and inference alike;
+    // predictions are per image, so they are identical.
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let pool = |t: usize| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
+    for n in [1usize, 2, 3, 5, 7, 9] {
+        let imgs: Vec<Vec<u8>> = (0..n).map(|_| (0..IMAGE_BYTES).map(|_| rng.gen()).collect()).collect();
+        let x = images_to_tensor(&imgs, None).unwrap();
+        let h = heights_to_tensor(&vec![0.2; n]).unwrap();
+        let t = targets_to_tensor(&vec![[0.01, -0.02, 0.6, 0.8]; n]).unwrap();
+        let net = Net::new(NetConfig::default(), ConvImpl::Fast, 5).unwrap();
+        let run = || {
+            let p = net.predict(&x, Some(&h)).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            let raw = net.forward(&x, Some(&h), Some(&mut ChaCha8Rng::seed_from_u64(1))).unwrap();
+            let loss = net.loss(&raw, &t).unwrap();
+            let grads = loss.backward().unwrap();
+            let g: Vec<f32> = net
+                .vars()
+                .iter()
+                .flat_map(|(_, v)| grads.get(v.as_tensor()).unwrap().flatten_all().unwrap().to_vec1::<f32>().unwrap())
+                .collect();
+            (p, g)
+        };
+        let one = pool(1).install(run);
+        for threads in [2, 3, 4, 6, 8] {
+            let many = pool(threads).install(run);
+            assert_eq!(one.0, many.0, "predictions, {n} images on {threads} threads");
+            // Gradients sum over chunks in another order: equal to fp32 rounding (1e-4 relative).
+            let dg = one.1.iter().zip(&many.1).map(|(a, b)| (a - b).abs() / a.abs().max(1.0)).fold(0f32, f32::max);
+            assert!(dg < 1e-4, "gradients, {n} images on {threads} threads: max relative difference {dg}");
+        }
+    }
+}

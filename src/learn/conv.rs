@@ -130,8 +130,10 @@ fn cpu_slice<'a>(s: &'a CpuStorage, l: &Layout, what: &str) -> Result<&'a [f32]>
 /// thread (the last may be shorter), at most `n` tasks.
 fn split_batch(n: usize) -> (usize, usize) {
     let threads = rayon::current_num_threads().max(1);
-    let tasks = threads.min(n).max(1);
-    let per = n.div_ceil(tasks);
+    let per = n.div_ceil(threads.min(n).max(1)).max(1);
+    // As many tasks as there are chunks of `per`: 5 images on 4 threads are 3 chunks of 2, 2, 1,
+    // not 4 tasks (an empty fourth would index past the batch).
+    let tasks = n.div_ceil(per).max(1);
     (tasks, per)
 }
 
