@@ -29,18 +29,13 @@ pub struct ReachingArgs {
     /// Test poses per object (the paper: 5; --thorough: 25).
     #[arg(long)]
     pub poses: Option<usize>,
-    /// The thorough preset: 5 training seeds (unless --seeds) and 25 poses (unless --poses),
-    /// written as reaching-thorough.* beside the paper-protocol defaults.
-    #[arg(long, conflicts_with = "quick")]
-    pub thorough: bool,
-    /// Where test poses are drawn: `full` (uniform over the whole task space, the paper's) or
-    /// `inset` (shrunk by the object's footprint: this harness's old, easier range).
-    #[arg(long, default_value = "full", value_name = "full|inset")]
-    pub pose_range: PoseRange,
+    /// The thorough preset and where test poses are drawn.
+    #[command(flatten)]
+    pub draw: PoseArgs,
     /// Comma-separated methods (default: all eleven), e.g. `oracle,filtering-prior`.
     #[arg(long, value_delimiter = ',')]
     pub methods: Option<Vec<String>>,
-    /// Output directory of reaching.{md,csv,tex,json}.
+    /// Output directory of reaching.{md,csv,tex,json,png}.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
     /// Seeds, trajectories, --quick (here also at most 2 poses), cache and shard.
@@ -255,6 +250,20 @@ pub fn ablation(mut cfg: Config, a: &AblationArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The options both table benches share: the thorough preset and the test poses' range.
+#[derive(Debug, clap::Args)]
+pub struct PoseArgs {
+    /// The thorough preset: 5 training seeds (unless --seeds) and 100 poses per task / 25 per
+    /// object (unless --poses), written as imitation-thorough.* / reaching-thorough.* beside the
+    /// paper-protocol defaults.
+    #[arg(long, conflicts_with = "quick")]
+    pub thorough: bool,
+    /// Where test poses are drawn: `full` (uniform over the whole task space, the paper's) or
+    /// `inset` (shrunk by the object's footprint: this harness's old, easier range).
+    #[arg(long, default_value = "full", value_name = "full|inset")]
+    pub pose_range: PoseRange,
+}
+
 /// The seeds, poses and output stem of a bench: the paper's protocol (`default_poses.0` poses,
 /// `--seed` alone), or with `--thorough` 5 seeds and `default_poses.1` poses into
 /// `STEM-thorough.*`; explicit `--seeds` / `--poses` win.
@@ -278,7 +287,7 @@ fn preset(
 pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Result<()> {
     let t0 = Instant::now();
     let cache = open_cache(a.common.apply(&mut cfg)?, &a.out, merge, a.shard)?;
-    let (seeds, poses, stem) = preset(&a.common, a.thorough, a.poses, (5, 25), "reaching")?;
+    let (seeds, poses, stem) = preset(&a.common, a.draw.thorough, a.poses, (5, 25), "reaching")?;
     let mut started = Provenance::new(&cfg, a.common.seed, &seeds.0);
     started.smoke = a.common.quick;
     let poses = if a.common.quick { poses.min(2) } else { poses };
@@ -300,7 +309,7 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Resul
         methods,
         mc_samples: 50,
         shard: a.shard,
-        pose_range: a.pose_range,
+        pose_range: a.draw.pose_range,
     };
     let run = with_bars(cfg.collect.trajectories_d as u64, |hooks| reaching::run(&cfg, &opts, &cache, hooks))?;
     let Some(run) = run else {
@@ -323,7 +332,7 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Resul
         );
     }
     summary(&r.provenance, &r.findings);
-    println!("wrote {}/{stem}.{{md,csv,tex,json}}", a.out.display());
+    println!("wrote {}/{stem}.{{md,csv,tex,json,png}}", a.out.display());
     Ok(())
 }
 
@@ -336,14 +345,9 @@ pub struct ImitationArgs {
     /// Object poses per task (the paper: 20; --thorough: 100).
     #[arg(long)]
     pub poses: Option<usize>,
-    /// The thorough preset: 5 training seeds (unless --seeds) and 100 poses (unless --poses),
-    /// written as imitation-thorough.* beside the paper-protocol defaults.
-    #[arg(long, conflicts_with = "quick")]
-    pub thorough: bool,
-    /// Where test poses are drawn: `full` (uniform over the whole task space, the paper's) or
-    /// `inset` (shrunk by the object's footprint: this harness's old, easier range).
-    #[arg(long, default_value = "full", value_name = "full|inset")]
-    pub pose_range: PoseRange,
+    /// The thorough preset and where test poses are drawn.
+    #[command(flatten)]
+    pub draw: PoseArgs,
     /// Output directory of imitation.{md,csv,tex,json,png}.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
@@ -367,7 +371,7 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
     use crate::bench::imitation::{self, ImitationOptions};
     let t0 = Instant::now();
     let cache = open_cache(a.common.apply(&mut cfg)?, &a.out, merge, a.shard)?;
-    let (seeds, poses, stem) = preset(&a.common, a.thorough, a.poses, (20, 100), "imitation")?;
+    let (seeds, poses, stem) = preset(&a.common, a.draw.thorough, a.poses, (20, 100), "imitation")?;
     let mut started = Provenance::new(&cfg, a.common.seed, &seeds.0);
     started.smoke = a.common.quick;
     let poses = if a.common.quick { poses.min(3) } else { poses };
@@ -380,7 +384,7 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
         demos: a.demos.clone().unwrap_or_else(super::tasks::default_demo_dir),
         record: a.record.clone(),
         shard: a.shard,
-        pose_range: a.pose_range,
+        pose_range: a.draw.pose_range,
     };
     let ntraj = cfg.collect.trajectories_d.max(cfg.collect.trajectories_e) as u64;
     let run = with_bars(ntraj, |hooks| imitation::run(&cfg, &opts, &cache, hooks))?;
