@@ -15,6 +15,7 @@ use std::time::{Duration, Instant};
 use c2f::learn::net::{
     heights_to_tensor, images_to_tensor, targets_to_tensor, AdamConfig, ConvImpl, Net, NetConfig, Trainer, IMAGE_BYTES,
 };
+use c2f::sim::Channels;
 use candle_core::Tensor;
 use criterion::{Criterion, SamplingMode, Throughput};
 use rand::{Rng, SeedableRng};
@@ -64,7 +65,7 @@ fn batch(n: usize, seed: u64) -> Batch {
         })
         .collect();
     Batch {
-        x: images_to_tensor(&imgs, Some((0.1, &mut rng))).expect("images"),
+        x: images_to_tensor(&imgs, Channels::Rgb, Some((0.1, &mut rng))).expect("images"),
         h: heights_to_tensor(&heights).expect("heights"),
         t: targets_to_tensor(&targets).expect("targets"),
     }

@@ -97,7 +97,12 @@ impl Config {
 
     /// The settings data collection needs.
     pub fn collect_settings(&self) -> CollectSettings {
-        CollectSettings { world: self.world(), collect: self.collect.clone(), wrist_size: self.camera.wrist_size }
+        CollectSettings {
+            world: self.world(),
+            collect: self.collect.clone(),
+            wrist_size: self.camera.wrist_size,
+            channels: self.train.net.input,
+        }
     }
 
     /// Reads a YAML file; a missing key takes its default, an unknown key is an error naming it.

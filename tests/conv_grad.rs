@@ -12,6 +12,7 @@
 
 use c2f::learn::conv::{conv3x3_block, conv3x3_block_no_grad, conv_trunk, linear, max_pool2x2, BlockOptions};
 use c2f::learn::net::{heights_to_tensor, images_to_tensor, targets_to_tensor, ConvImpl, Net, NetConfig, IMAGE_BYTES};
+use c2f::sim::Channels;
 use candle_core::{Device, Tensor, Var, D};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -231,7 +232,7 @@ fn whole_net_fast_matches_stock() {
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let n = 5;
     let imgs: Vec<Vec<u8>> = (0..n).map(|_| (0..IMAGE_BYTES).map(|_| rng.gen()).collect()).collect();
-    let x = images_to_tensor(&imgs, Some((0.1, &mut rng))).unwrap();
+    let x = images_to_tensor(&imgs, Channels::Rgb, Some((0.1, &mut rng))).unwrap();
     let h = heights_to_tensor(&[0.1, 0.2, 0.3, 0.15, 0.25]).unwrap();
     let t: Vec<[f32; 4]> = (0..n).map(|i| [0.03 * i as f32, -0.05, 0.6, 0.8]).collect();
     let t = targets_to_tensor(&t).unwrap();
@@ -276,7 +277,7 @@ fn any_batch_on_any_thread_count_gives_the_single_thread_result() {
     let pool = |t: usize| rayon::ThreadPoolBuilder::new().num_threads(t).build().unwrap();
     for n in [1usize, 2, 3, 5, 7, 9] {
         let imgs: Vec<Vec<u8>> = (0..n).map(|_| (0..IMAGE_BYTES).map(|_| rng.gen()).collect()).collect();
-        let x = images_to_tensor(&imgs, None).unwrap();
+        let x = images_to_tensor(&imgs, Channels::Rgb, None).unwrap();
         let h = heights_to_tensor(&vec![0.2; n]).unwrap();
         let t = targets_to_tensor(&vec![[0.01, -0.02, 0.6, 0.8]; n]).unwrap();
         let net = Net::new(NetConfig::default(), ConvImpl::Fast, 5).unwrap();

@@ -91,6 +91,28 @@ fn same_seed_gives_byte_identical_datasets() {
     assert!(a.samples != c.samples, "another seed must give other trajectories");
 }
 
+#[test]
+fn rgbd_datasets_hold_the_same_colours_plus_depth_under_their_own_key() {
+    let cfg = small_cfg(2);
+    let mut cfg_d = cfg.clone();
+    cfg_d.train.net.input = c2f::sim::Channels::Rgbd;
+    let a = collect(&Marker, &cfg.collect_settings(), Kind::E, 2, 4, &|_| {}).unwrap();
+    let b = collect(&Marker, &cfg_d.collect_settings(), Kind::E, 2, 4, &|_| {}).unwrap();
+    assert_eq!(b.channels(), c2f::sim::Channels::Rgbd);
+    assert_eq!((a.samples.len(), b.images.len()), (b.samples.len(), a.images.len() / 3 * 4));
+    assert!(a.samples == b.samples, "rendering depth changed the trajectories");
+    let colours: Vec<u8> = b.images.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+    assert!(colours == a.images, "RGB-D's colour bytes differ from the RGB dataset's");
+    let depth: Vec<u8> = b.image(0).chunks_exact(4).map(|p| p[3]).collect();
+    assert!(depth.iter().max() > depth.iter().min(), "depth is flat over the first image");
+    let ka = dataset_unit(Code::built(), &Marker, &cfg, Kind::E, 4).key;
+    assert_ne!(ka, dataset_unit(Code::built(), &Marker, &cfg_d, Kind::E, 4).key);
+    // Training refuses a dataset whose images are not what the network takes.
+    let e =
+        c2f::learn::train::train(&a, &cfg_d.train, 1, "arm-marker", "g", &|_, _, _, _| {}).err().unwrap().to_string();
+    assert!(e.contains("rgb") && e.contains("rgbd"), "{e}");
+}
+
 /// The dataset unit of `cfg` in `cache` and what the cache did for it.
 fn get(cache: &Cache, cfg: &Config) -> (c2f::learn::dataset::Dataset, Outcome) {
     let ds = dataset(cache, Code::built(), &Marker, cfg, Kind::E, 5, &|_| {}).unwrap();

@@ -3,9 +3,10 @@
 //! wrist camera, and clear errors for bad scenes.
 
 use c2f::config::Config;
+use c2f::sim::camera::{depth_byte, DEPTH_RANGE_M};
 use c2f::sim::check;
 use c2f::sim::pose::{vertical, Pose};
-use c2f::sim::{Camera, Twist, World};
+use c2f::sim::{Camera, Channels, Twist, World};
 use std::process::Command;
 
 fn world() -> World {
@@ -117,6 +118,38 @@ fn wrist_image_is_not_blank_and_changes_when_the_arm_moves() {
     // Same state, same image: rendering is deterministic.
     let c = cam.render(&mut w.data).unwrap();
     assert_eq!(b, c);
+}
+
+/// Mean depth (m) of an RGB-D image's depth bytes.
+fn mean_depth(rgbd: &[u8]) -> f64 {
+    let d: Vec<f64> = rgbd.chunks_exact(4).map(|p| p[3] as f64 / 255.0 * DEPTH_RANGE_M as f64).collect();
+    d.iter().sum::<f64>() / d.len() as f64
+}
+
+#[test]
+fn rgbd_wrist_image_is_the_rgb_image_plus_a_depth_that_follows_the_camera() {
+    let mut w = world();
+    let mut rgb = Camera::wrist(w.model(), &w.arm, 64).expect("EGL renderer");
+    let mut rgbd = Camera::wrist_for(w.model(), &w.arm, 64, Channels::Rgbd).expect("EGL renderer");
+    assert_eq!(rgbd.channels(), Channels::Rgbd);
+    let mut depth_at = |w: &mut World, z: f64| {
+        w.teleport(&vertical(0.6, 0.0, z, 0.0)).unwrap();
+        let colour = rgb.render(&mut w.data).unwrap();
+        let mut px = vec![0u8; 64 * 64 * 4];
+        rgbd.render_into(&mut w.data, &mut px).unwrap();
+        let colours: Vec<u8> = px.chunks_exact(4).flat_map(|p| [p[0], p[1], p[2]]).collect();
+        assert_eq!(colours, colour.rgb, "RGB-D's colours differ from the RGB render at z = {z}");
+        assert!(px.chunks_exact(4).all(|p| p[3] > 0 && p[3] < 255), "depth saturates at z = {z}");
+        mean_depth(&px)
+    };
+    let (low, high) = (depth_at(&mut w, 0.25), depth_at(&mut w, 0.35));
+    // 10 cm higher is about 10 cm further from the table (the camera looks down; one depth step
+    // is 3.1 mm).
+    assert!((high - low - 0.10).abs() < 0.015, "depth {low:.3} m at 0.25, {high:.3} m at 0.35");
+    // A wrong-sized buffer is an error naming both sizes.
+    let e = rgbd.render_into(&mut w.data, &mut [0u8; 64 * 64 * 3]).unwrap_err().to_string();
+    assert!(e.contains("12288") && e.contains("16384"), "{e}");
+    assert_eq!((depth_byte(0.0), depth_byte(DEPTH_RANGE_M), depth_byte(2.0)), (0, 255, 255));
 }
 
 #[test]

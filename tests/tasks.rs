@@ -12,7 +12,7 @@ use std::time::Instant;
 use c2f::config::Config;
 use c2f::tasks::demo::Demo;
 use c2f::tasks::env::{ObjectPose, TaskEnv};
-use c2f::tasks::episode::{self, EpisodeOptions, EpisodeStart};
+use c2f::tasks::episode::{self, EpisodeOptions, EpisodeStart, PoseChecks};
 use c2f::tasks::poses::PoseRange;
 use c2f::tasks::{self, Task};
 
@@ -31,7 +31,9 @@ fn demo(task: &dyn Task) -> Demo {
 fn test_poses(task: &'static dyn Task, d: &Demo, n: usize, seed: u64) -> Vec<ObjectPose> {
     let cfg = Config::default();
     let mut env = TaskEnv::new(task, &cfg.world()).unwrap();
-    episode::sample_object_poses(&mut env, d, &cfg.task_space, n, seed, PoseRange::Full).unwrap().poses
+    episode::sample_object_poses(&mut env, d, &cfg.task_space, n, seed, PoseRange::Full, PoseChecks::Kinematic)
+        .unwrap()
+        .poses
 }
 
 fn c2f() -> Command {
@@ -97,7 +99,8 @@ fn test_poses_span_the_whole_task_space_and_the_inset_range_does_not() {
     for task in tasks::registry().iter().copied() {
         let d = demo(task);
         let mut env = TaskEnv::new(task, &cfg.world()).unwrap();
-        let full = episode::sample_object_poses(&mut env, &d, ts, 100, SEED, PoseRange::Full).unwrap();
+        let full =
+            episode::sample_object_poses(&mut env, &d, ts, 100, SEED, PoseRange::Full, PoseChecks::Kinematic).unwrap();
         let span = |ps: &[ObjectPose], f: &dyn Fn(&ObjectPose) -> f64| {
             ps.iter().map(f).fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)))
         };
@@ -113,13 +116,44 @@ fn test_poses_span_the_whole_task_space_and_the_inset_range_does_not() {
             assert!(lo >= -b - 1e-9 && hi <= b + 1e-9, "{name}: {axis} outside its range: [{lo}, {hi}]");
             assert!(lo < -b + tol && hi > b - tol, "{name}: {axis} spans only [{lo:.3}, {hi:.3}] of ±{b:.3}");
         }
-        let inset = episode::sample_object_poses(&mut env, &d, ts, 100, SEED, PoseRange::Inset).unwrap();
+        let inset =
+            episode::sample_object_poses(&mut env, &d, ts, 100, SEED, PoseRange::Inset, PoseChecks::Kinematic).unwrap();
         let h = half - task.spec().footprint;
         assert!(inset
             .poses
             .iter()
             .all(|p| (p.x - ts.center_x).abs() <= h + 1e-9 && (p.y - ts.center_y).abs() <= h + 1e-9));
     }
+}
+
+#[test]
+fn the_benches_poses_are_the_kinematic_draws_on_which_the_oracle_succeeds() {
+    // The lid's oracle fails next to the base (README): the Oracle-checked draw must skip exactly
+    // those of the kinematic sequence, count them, and keep the rest in order.
+    let cfg = Config::default();
+    let task = tasks::find("lid").unwrap();
+    let d = demo(task);
+    let mut env = TaskEnv::new(task, &cfg.world()).unwrap();
+    let ts = &cfg.task_space;
+    let kin = episode::sample_object_poses(&mut env, &d, ts, 60, SEED, PoseRange::Full, PoseChecks::Kinematic).unwrap();
+    let ok: Vec<bool> = kin
+        .poses
+        .iter()
+        .map(|p| {
+            episode::run_episode(&mut env, &d, p, &EpisodeStart::Oracle, &EpisodeOptions::default()).unwrap().success
+        })
+        .collect();
+    let n = ok.iter().filter(|&&s| s).count().min(40);
+    let last = ok.iter().enumerate().filter(|(_, &s)| s).nth(n - 1).map(|(i, _)| i).unwrap();
+    let failed = ok[..=last].iter().filter(|&&s| !s).count();
+    assert!(failed > 0, "the lid's oracle succeeded on all of the first {} kinematic poses", last + 1);
+    let checked = episode::sample_object_poses(&mut env, &d, ts, n, SEED, PoseRange::Full, PoseChecks::Oracle).unwrap();
+    let want: Vec<ObjectPose> = kin.poses[..=last].iter().zip(&ok).filter(|(_, &s)| s).map(|(p, _)| *p).collect();
+    assert_eq!(checked.poses, want);
+    let counted = checked.redrawn.iter().find(|(r, _)| r == episode::ORACLE_FAILS).map(|(_, k)| *k);
+    assert_eq!(counted, Some(failed), "{:?}", checked.redrawn);
+    // It stopped earlier in the same raw sequence, so it met no more kinematic redraws.
+    assert!(checked.redrawn_total() - failed <= kin.redrawn_total());
 }
 
 #[test]

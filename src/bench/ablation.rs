@@ -2,14 +2,14 @@
 //! objects with Table I's metrics: the size of D (the paper: the method "can automatically
 //! improve in performance with more data collection"), the training budget, the network width
 //! (this harness's vs the author's), colour jitter, the MC-dropout sample count K, the size of E
-//! (g's error at the bottleneck height against f's), and f's training schedule (the one chosen
-//! against the one before).
+//! (g's error at the bottleneck height against f's), f's training schedule (the one chosen
+//! against the one before), and RGB against RGB-D input (the wrist camera's depth as a fourth
+//! channel, for f and g alike: the paper names 3D vision as future work).
 //!
 //! Every level is a whole `bench reaching` run ([`crate::bench::reaching::run`]) of the chosen
 //! objects with one setting changed from the base configuration, so its units live in the same
 //! cache as Table I's: the base level of every factor is Table I's own units, and a rerun, or a
-//! later run at full scale, reuses whatever was built. RGB-D input is not a factor yet: the
-//! networks take RGB only.
+//! later run at full scale, reuses whatever was built.
 
 use crate::bench::plan::Seeds;
 use crate::bench::reaching::{self, ReachingOptions, ReachingRun};
@@ -20,6 +20,7 @@ use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::estimate::Method;
 use crate::hash::sub_seed;
+use crate::sim::camera::Channels;
 use crate::tasks::poses::PoseRange;
 use crate::tasks::reach::ReachObject;
 use crate::tasks::setup::ReachSetup;
@@ -51,7 +52,7 @@ pub struct Factor {
 }
 
 /// Every factor's name, in report order.
-pub const FACTORS: [&str; 7] = ["d-size", "schedule", "budget", "width", "jitter", "mc-k", "e-size"];
+pub const FACTORS: [&str; 8] = ["d-size", "schedule", "budget", "width", "jitter", "mc-k", "e-size", "input"];
 
 /// The methods whose errors an ablation reports (f alone, and fused with each uncertainty that
 /// does not need a second network).
@@ -122,6 +123,17 @@ pub fn factors(base: &Config, full: bool) -> Vec<Factor> {
         .iter()
         .map(|&n| level(format!("{n} E trajectories"), n as f64, &|c| c.collect.trajectories_e = n))
         .collect();
+    let input = [Channels::Rgb, Channels::Rgbd]
+        .iter()
+        .enumerate()
+        .map(|(i, &ch)| {
+            let label = match ch {
+                Channels::Rgb => "RGB (the paper's)",
+                Channels::Rgbd => "RGB-D (depth as a fourth channel)",
+            };
+            level(label.into(), i as f64, &|c| c.train.net.input = ch)
+        })
+        .collect();
     vec![
         with_base("d-size", "trajectories in D (f's training data)", d),
         with_base("schedule", "f's training schedule: what early stopping and the LR decay watch", sched),
@@ -130,6 +142,7 @@ pub fn factors(base: &Config, full: bool) -> Vec<Factor> {
         with_base("jitter", "colour jitter in training", j),
         with_base("mc-k", "MC-dropout samples K per image (the paper: 50; the author's code: 1000)", k),
         with_base("e-size", "trajectories in E (g's training data): g against f at h", e),
+        with_base("input", "what the wrist images hold (D, E and the approach alike)", input),
     ]
 }
 
@@ -206,7 +219,7 @@ pub fn run(base: &Config, opts: &AblationOptions, cache: &Cache, hooks: &Hooks) 
             let run = reaching::run(&level.cfg, &ro, cache, hooks)?
                 .ok_or_else(|| Error::Invalid("an ablation level ran as a shard".into()))?;
             let mut hs = Vec::new();
-            if factor.name == "e-size" {
+            if matches!(factor.name, "e-size" | "input") {
                 let code = Code::built();
                 for name in &opts.objects {
                     let setup =

@@ -37,7 +37,7 @@ impl Predictor<'_> {
     /// Conv features of one image taken at tcp height `height` (m): computed once per image and
     /// shared by the prediction and its MC-dropout samples.
     fn features(&self, image: &[u8], height: f64) -> Result<Tensor> {
-        let x = images_to_tensor(&[image], None)?;
+        let x = images_to_tensor(&[image], self.trained.net.config().input, None)?;
         let h = heights_to_tensor(&[height as f32])?;
         let net = &self.trained.net;
         Ok(net.features(&x, if net.config().height_input { Some(&h) } else { None }, false)?)
@@ -147,7 +147,7 @@ pub fn approach(
     let dt = world.dt();
     let h = opt.height;
     let (w, hgt) = cam.size();
-    let mut img = vec![0u8; w * hgt * 3];
+    let mut img = vec![0u8; w * hgt * cam.channels().count()];
     let mut mv = LineMove::new(world.commanded_pose(), world.commanded_pose(), &caps);
     let mut est: Option<Pose2> = None;
     let mut predictions = 0;
@@ -197,8 +197,10 @@ pub fn approach(
 /// move to it. Returns the corrected estimate.
 pub fn correct(world: &mut World, cam: &mut Camera, g: &Predictor, h: f64) -> Result<Pose2> {
     let tcp = world.tcp_pose();
-    let img = cam.render(&mut world.data)?;
-    let local = g.local(&img.rgb, tcp.translation.z)?;
+    let (w, hgt) = cam.size();
+    let mut img = vec![0u8; w * hgt * cam.channels().count()];
+    cam.render_into(&mut world.data, &mut img)?;
+    let local = g.local(&img, tcp.translation.z)?;
     let est = to_robot(&tcp, &local, h);
     world.move_line(&vertical(est.x, est.y, h, est.yaw));
     Ok(est)

@@ -36,7 +36,7 @@ use crate::sim::pose::{reach_error, vertical, xyz_yaw, yaw_of};
 use crate::sim::{Camera, Image, World};
 use crate::tasks::demo::Demo;
 use crate::tasks::env::{ObjectPose, TaskEnv};
-use crate::tasks::episode::{check_demo, finish_episode, sample_object_poses, EpisodeOptions};
+use crate::tasks::episode::{check_demo, finish_episode, sample_object_poses, EpisodeOptions, PoseChecks};
 use crate::tasks::poses::{DrawnPoses, PoseRange};
 use crate::tasks::setup::TaskSetup;
 
@@ -210,58 +210,6 @@ fn val_mm_deg(t: &Trained) -> [f64; 3] {
     [t.info.val.rms_x * 1e3, t.info.val.rms_y * 1e3, t.info.val.rms_yaw.to_degrees()]
 }
 
-/// The test poses of a task: [`sample_object_poses`]' draws (the kinematic checks), minus those
-/// where the demo replayed from the true bottleneck fails (the task cannot be done there by
-/// this arm: e.g. the lid close to the base), each redrawn and counted. Pose `i` is still the
-/// `i`-th possible draw of the seeded sequence, so more poses extend fewer.
-pub fn test_poses(
-    env: &mut TaskEnv,
-    demo: &Demo,
-    ts: &crate::sim::settings::TaskSpace,
-    n: usize,
-    seed: u64,
-    range: PoseRange,
-) -> Result<DrawnPoses> {
-    use crate::tasks::episode::{run_episode, EpisodeStart};
-    const ORACLE_FAILS: &str = "the demo replayed from the true bottleneck fails";
-    let opts = EpisodeOptions::default();
-    let (mut kept, mut failed, mut checked) = (Vec::new(), 0usize, 0usize);
-    let mut m = n;
-    loop {
-        // A longer draw of the same sequence: its first `checked` poses are those seen already.
-        let d = sample_object_poses(env, demo, ts, m, seed, range)?;
-        for (i, p) in d.poses.iter().enumerate().skip(checked) {
-            checked = i + 1;
-            if run_episode(env, demo, p, &EpisodeStart::Oracle, &opts)?.success {
-                kept.push(i);
-                if kept.len() == n {
-                    break;
-                }
-            } else {
-                failed += 1;
-            }
-        }
-        if kept.len() == n {
-            break;
-        }
-        if failed > 10 * n + 100 {
-            return Err(Error::Invalid(format!(
-                "task '{}': the oracle fails on {failed} of {checked} test poses; the task does not suit this \
-                 task space",
-                env.task().name()
-            )));
-        }
-        m += 2 * (n - kept.len());
-    }
-    // The kinematic redraws up to the last pose kept, then the oracle's.
-    let d = sample_object_poses(env, demo, ts, checked, seed, range)?;
-    let mut redrawn = d.redrawn;
-    if failed > 0 {
-        redrawn.push((ORACLE_FAILS.to_string(), failed));
-    }
-    Ok(DrawnPoses { poses: kept.iter().map(|&i| d.poses[i]).collect(), redrawn })
-}
-
 /// Checks the selection and loads and checks every task's demo (against its scene, the arm's
 /// speed limits) and draws its test poses before any work starts.
 fn prepare(cfg: &Config, opts: &ImitationOptions) -> Result<Vec<(TaskSetup, DrawnPoses)>> {
@@ -287,7 +235,15 @@ fn prepare(cfg: &Config, opts: &ImitationOptions) -> Result<Vec<(TaskSetup, Draw
     checked
         .into_par_iter()
         .map(|(setup, mut env)| {
-            let poses = test_poses(&mut env, &setup.demo, &cfg.task_space, opts.poses, opts.seed, opts.pose_range)?;
+            let poses = sample_object_poses(
+                &mut env,
+                &setup.demo,
+                &cfg.task_space,
+                opts.poses,
+                opts.seed,
+                opts.pose_range,
+                PoseChecks::Oracle,
+            )?;
             Ok((setup, poses))
         })
         .collect()
@@ -379,7 +335,12 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
                         let mut rollout = || -> Result<Episode> {
                             if state.is_none() {
                                 let env = setup.env(&cfg.world())?;
-                                let cam = Camera::wrist(env.world.model(), &env.world.arm, cfg.camera.wrist_size)?;
+                                let cam = Camera::wrist_for(
+                                    env.world.model(),
+                                    &env.world.arm,
+                                    cfg.camera.wrist_size,
+                                    cfg.train.net.input,
+                                )?;
                                 let third = match opts.record {
                                     Some(_) => Some(Camera::scene(env.world.model(), &env.world.arm, 320, 240)?),
                                     None => None,

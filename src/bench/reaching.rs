@@ -143,14 +143,9 @@ pub fn test_poses(
 ) -> Result<DrawnPoses> {
     let mut rng = poses::rng_for(seed, name);
     poses::draw(&mut rng, ts, range.half_width(ts, footprint), n, &format!("object '{name}'"), |p| {
-        if let Err(e) = reach::set_object_pose(world, p.x, p.y, p.yaw) {
-            return Some(e.to_string());
-        }
-        let b = match reach::object_pose(world) {
-            Ok(o) => o * b_obj,
-            Err(e) => return Some(e.to_string()),
-        };
-        poses::impossible(world, ts, p, footprint, &b, &[])
+        reach::set_object_pose(world, p.x, p.y, p.yaw)?;
+        let b = reach::object_pose(world)? * b_obj;
+        Ok(poses::impossible(world, ts, p, footprint, &b, &[]))
     })
 }
 
@@ -268,7 +263,8 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
                         let ep = cache.get_or_build(&unit, || {
                             if state.is_none() {
                                 let w = setup.new_world(&cfg.world())?;
-                                let c = Camera::wrist(w.model(), &w.arm, cfg.camera.wrist_size)?;
+                                let c =
+                                    Camera::wrist_for(w.model(), &w.arm, cfg.camera.wrist_size, cfg.train.net.input)?;
                                 *state = Some((w, c));
                             }
                             let Some((world, cam)) = state.as_mut() else { unreachable!() };

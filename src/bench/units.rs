@@ -124,6 +124,7 @@ pub fn dataset_unit(code: Code, setup: &dyn Setup, cfg: &Config, kind: Kind, see
         "motion": cfg.motion,
         "ik": cfg.ik,
         "wrist_size": cfg.camera.wrist_size,
+        "input": cfg.train.net.input,
         "task_space": cfg.task_space,
         "code": code.fingerprint(&patterns(&[SIM_CODE, COLLECT_CODE], setup.code())),
     });

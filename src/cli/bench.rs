@@ -189,7 +189,7 @@ fn summary(p: &Provenance, findings: &[crate::report::Finding]) {
 #[derive(Debug, clap::Args)]
 pub struct AblationArgs {
     /// Comma-separated factors (default: all): d-size, schedule, budget, width, jitter, mc-k,
-    /// e-size.
+    /// e-size, input.
     #[arg(long, value_delimiter = ',')]
     pub factors: Option<Vec<String>>,
     /// Comma-separated reaching objects (default: mug, kettle: the default run fits about an hour

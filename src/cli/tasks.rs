@@ -6,12 +6,11 @@ use std::time::Instant;
 
 use anyhow::{bail, Context};
 
-use crate::bench::imitation::test_poses;
 use crate::config::Config;
 use crate::sim::Camera;
 use crate::tasks::demo::Demo;
 use crate::tasks::env::{ObjectPose, TaskEnv};
-use crate::tasks::episode::{self, EpisodeOptions, EpisodeStart};
+use crate::tasks::episode::{self, EpisodeOptions, EpisodeStart, PoseChecks};
 use crate::tasks::poses::PoseRange;
 use crate::tasks::{self, script, Task};
 
@@ -114,7 +113,15 @@ pub fn oracle(cfg: &Config, a: &OracleArgs) -> anyhow::Result<()> {
         .collect::<anyhow::Result<_>>()?;
     for (task, demo) in selected.into_iter().zip(demos) {
         let mut env = TaskEnv::new(task, &cfg.world())?;
-        let drawn = episode::sample_object_poses(&mut env, &demo, &cfg.task_space, a.poses, a.seed, PoseRange::Full)?;
+        let drawn = episode::sample_object_poses(
+            &mut env,
+            &demo,
+            &cfg.task_space,
+            a.poses,
+            a.seed,
+            PoseRange::Full,
+            PoseChecks::Kinematic,
+        )?;
         let poses = drawn.poses;
         let rep =
             episode::evaluate(task, &demo, &cfg.world(), &poses, EpisodeStart::Oracle, &EpisodeOptions::default())?;
@@ -258,11 +265,14 @@ pub fn report(cfg: &Config, out: &Path, poses: usize, seed: u64) -> anyhow::Resu
         // Oracle, null checks and the tolerance to a start off the bottleneck.
         // The oracle on the kinematically possible poses (so it can fail); the rest on the
         // benches' poses, where the oracle succeeds (a tolerance, not the arm's reach).
-        let kin = episode::sample_object_poses(&mut env, &demo, &cfg.task_space, poses, seed, PoseRange::Full)?.poses;
+        let mut draw = |checks| {
+            episode::sample_object_poses(&mut env, &demo, &cfg.task_space, poses, seed, PoseRange::Full, checks)
+        };
+        let kin = draw(PoseChecks::Kinematic)?.poses;
+        let drawn = draw(PoseChecks::Oracle)?;
         let te = Instant::now();
         let oracle = episode::evaluate(task, &demo, &cfg.world(), &kin, EpisodeStart::Oracle, &opts)?;
         let per_ep = te.elapsed().as_secs_f64() / kin.len().max(1) as f64;
-        let drawn = test_poses(&mut env, &demo, &cfg.task_space, poses, seed, PoseRange::Full)?;
         let redrawn = crate::tasks::poses::reasons_text(&drawn.redrawn);
         let ps = drawn.poses;
         let noop = episode::evaluate(task, &demo.noop(), &cfg.world(), &ps, EpisodeStart::Oracle, &opts)?;

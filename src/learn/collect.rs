@@ -10,9 +10,13 @@
 //!   ±`e_start_yaw_deg` of the bottleneck (the paper's "green region"; its size is our choice),
 //!   targets within ±`e_target_pos` / ±`e_target_yaw_deg`.
 //!
-//! Trajectories run in parallel (one world and one camera per worker); each has its own RNG
-//! seeded from (seed, kind, index), so the dataset is byte-identical for a seed whatever the
-//! thread count.
+//! - E's trajectories make `e_moves` straight moves each, every one to a fresh target, storing
+//!   every step.
+//!
+//! Images are what the networks take (`train.net.input`): RGB, or RGB-D with the depth byte.
+//! Trajectories run in parallel (one world and one camera per worker, [`worker`]); each has its
+//! own RNG seeded from (seed, kind, index), so the dataset is byte-identical for a seed whatever
+//! the thread count.
 
 use std::time::Instant;
 
@@ -26,7 +30,7 @@ use crate::learn::dataset::{Dataset, Kind, Sample};
 use crate::sim::motion::LineMove;
 use crate::sim::pose::{planar_in, vertical, vertical_part, xyz_yaw, yaw_of, Pose};
 use crate::sim::settings::WorldSettings;
-use crate::sim::Camera;
+use crate::sim::{Camera, Channels};
 use crate::tasks::setup::{Scene, Setup};
 
 /// Data-collection settings (the paper's values by default; half-widths of uniform ranges).
@@ -65,6 +69,29 @@ pub struct CollectSettings {
     pub collect: CollectConfig,
     /// Wrist image side, pixels.
     pub wrist_size: usize,
+    /// What the wrist images hold per pixel (the networks' input).
+    pub channels: Channels,
+}
+
+impl CollectSettings {
+    /// Bytes of one wrist image.
+    pub fn image_bytes(&self) -> usize {
+        self.wrist_size * self.wrist_size * self.channels.count()
+    }
+}
+
+/// One worker's scene and wrist camera (built in the worker's thread: cameras are not `Send`).
+type Worker = (Box<dyn Scene>, Camera);
+
+fn worker(setup: &dyn Setup, cfg: &CollectSettings) -> Result<Worker> {
+    let mut s = setup.new_scene(&cfg.world)?;
+    let w = s.world();
+    let c = Camera::wrist_for(w.model(), &w.arm, cfg.wrist_size, cfg.channels)?;
+    Ok((s, c))
+}
+
+fn worker_of<'a>(state: &'a mut Result<Worker>, setup: &dyn Setup) -> Result<&'a mut Worker> {
+    state.as_mut().map_err(|e| Error::Invalid(format!("setting up {}: {e}", setup.name())))
 }
 
 impl CollectConfig {
@@ -188,7 +215,7 @@ fn run_trajectory(
     scene.reset_at(&start)?;
     let world = scene.world();
     world.settle();
-    let n = cam.size().0 * cam.size().1 * 3;
+    let n = cfg.image_bytes();
     let mut out = Trajectory { samples: Vec::new(), images: Vec::new() };
     let h = bottleneck.translation.z;
     let dt = world.dt();
@@ -239,14 +266,9 @@ pub fn collect_at_h(setup: &dyn Setup, cfg: &CollectSettings, n: usize, seed: u6
     let results: Vec<Result<(Sample, Vec<u8>)>> = (0..n)
         .into_par_iter()
         .map_init(
-            || -> Result<(Box<dyn Scene>, Camera)> {
-                let mut s = setup.new_scene(&cfg.world)?;
-                let w = s.world();
-                let c = Camera::wrist(w.model(), &w.arm, size)?;
-                Ok((s, c))
-            },
+            || worker(setup, cfg),
             |state, i| {
-                let (s, c) = state.as_mut().map_err(|e| Error::Invalid(format!("setting up {}: {e}", setup.name())))?;
+                let (s, c) = worker_of(state, setup)?;
                 let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (0xA7 << 56) ^ (i as u64).wrapping_mul(0x9E37_79B9));
                 let pose = vertical(
                     bv.x + uniform(&mut rng, AT_H_POS),
@@ -257,19 +279,19 @@ pub fn collect_at_h(setup: &dyn Setup, cfg: &CollectSettings, n: usize, seed: u6
                 s.reset_at(&pose)?;
                 let w = s.world();
                 w.settle();
-                let mut img = vec![0u8; size * size * 3];
+                let mut img = vec![0u8; cfg.image_bytes()];
                 c.render_into(&mut w.data, &mut img)?;
                 Ok((label(&w.tcp_pose(), &b, i), img))
             },
         )
         .collect();
-    let (mut images, mut samples) = (Vec::with_capacity(n * size * size * 3), Vec::with_capacity(n));
+    let (mut images, mut samples) = (Vec::with_capacity(n * cfg.image_bytes()), Vec::with_capacity(n));
     for r in results {
         let (s, img) = r?;
         samples.push(s);
         images.extend_from_slice(&img);
     }
-    Ok(Dataset::from_parts(Kind::E, size, n, images, samples, t0.elapsed().as_secs_f64()))
+    Ok(Dataset::from_parts(Kind::E, size, cfg.channels, n, images, samples, t0.elapsed().as_secs_f64()))
 }
 
 /// Progress callback: called with the number of finished trajectories.
@@ -294,14 +316,9 @@ pub fn collect(
     let results: Vec<Result<Trajectory>> = (0..trajectories)
         .into_par_iter()
         .map_init(
-            || -> Result<(Box<dyn Scene>, Camera)> {
-                let mut s = setup.new_scene(&cfg.world)?;
-                let w = s.world();
-                let c = Camera::wrist(w.model(), &w.arm, size)?;
-                Ok((s, c))
-            },
+            || worker(setup, cfg),
             |state, i| {
-                let (s, c) = state.as_mut().map_err(|e| Error::Invalid(format!("setting up {}: {e}", setup.name())))?;
+                let (s, c) = worker_of(state, setup)?;
                 let r = run_trajectory(setup, s.as_mut(), c, cfg, kind, seed, i);
                 progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
                 r
@@ -318,5 +335,5 @@ pub fn collect(
     if samples.is_empty() {
         return Err(Error::Invalid(format!("collection for {} produced no samples", setup.name())));
     }
-    Ok(Dataset::from_parts(kind, size, trajectories, images, samples, t0.elapsed().as_secs_f64()))
+    Ok(Dataset::from_parts(kind, size, cfg.channels, trajectories, images, samples, t0.elapsed().as_secs_f64()))
 }

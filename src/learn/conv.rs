@@ -302,6 +302,7 @@ pub fn cpu_level() -> u8 {
 fn im2col_impl(imgs: &[f32], h: usize, w: usize, cin: usize, col: &mut [f32]) {
     match cin {
         3 => im2col_c::<3>(imgs, h, w, cin, col),
+        4 => im2col_c::<4>(imgs, h, w, cin, col),
         16 => im2col_c::<16>(imgs, h, w, cin, col),
         32 => im2col_c::<32>(imgs, h, w, cin, col),
         64 => im2col_c::<64>(imgs, h, w, cin, col),

@@ -2,7 +2,8 @@
 //! unit ([`crate::cache`] checksums them, writes them atomically and rebuilds a damaged one).
 //!
 //! Files of one dataset unit (`<cache>/datasets/<scene>/<D|E>-s<seed>-<key>/`):
-//! - `images.u8`: N images, 64×64×3 bytes each, row-major, top row first, RGB;
+//! - `images.u8`: N images, 64×64×c bytes each (c = 3 for RGB, 4 for RGB-D), row-major, top row
+//!   first, pixel by pixel R, G, B (and the depth byte, [`crate::sim::camera::depth_byte`]);
 //! - `labels.f64`: N records of [`LABEL_FIELDS`] little-endian f64 ([`Sample`]);
 //! - `meta.json`: [`Meta`]: kind, count, image size, trajectories, the unit's key and inputs.
 
@@ -12,6 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::cache::Artefact;
 use crate::error::{Error, Result};
+use crate::sim::camera::Channels;
 
 /// Which dataset: D (coarse, whole approach) or E (at the bottleneck height, last inch).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Hash)]
@@ -72,6 +74,9 @@ pub struct Meta {
     pub count: usize,
     /// Image side in pixels.
     pub image_size: usize,
+    /// Bytes per pixel: RGB or RGB-D (files without the field are RGB).
+    #[serde(default)]
+    pub channels: Channels,
     /// Number of trajectories collected.
     pub trajectories: usize,
     /// The key of the cache unit that holds it (empty until stored).
@@ -91,7 +96,7 @@ pub const FORMAT: u32 = 2;
 pub struct Dataset {
     /// Metadata.
     pub meta: Meta,
-    /// Images, `image_size² · 3` bytes each, concatenated.
+    /// Images, `image_size² · channels` bytes each, concatenated.
     pub images: Vec<u8>,
     /// Labels, one per image.
     pub samples: Vec<Sample>,
@@ -123,9 +128,14 @@ impl Dataset {
         self.samples.is_empty()
     }
 
+    /// What each pixel holds.
+    pub fn channels(&self) -> Channels {
+        self.meta.channels
+    }
+
     /// The bytes of image `i`.
     pub fn image(&self, i: usize) -> &[u8] {
-        let n = self.meta.image_size * self.meta.image_size * 3;
+        let n = self.meta.image_size * self.meta.image_size * self.meta.channels.count();
         &self.images[i * n..(i + 1) * n]
     }
 
@@ -133,6 +143,7 @@ impl Dataset {
     pub fn from_parts(
         kind: Kind,
         image_size: usize,
+        channels: Channels,
         trajectories: usize,
         images: Vec<u8>,
         samples: Vec<Sample>,
@@ -143,6 +154,7 @@ impl Dataset {
             kind,
             count: samples.len(),
             image_size,
+            channels,
             trajectories,
             key: String::new(),
             inputs: serde_json::Value::Null,
@@ -170,7 +182,7 @@ impl Artefact for Dataset {
         }
         let images = std::fs::read(dir.join("images.u8")).map_err(|e| format!("images.u8: {e}"))?;
         let labels = std::fs::read(dir.join("labels.f64")).map_err(|e| format!("labels.f64: {e}"))?;
-        let per = meta.image_size * meta.image_size * 3;
+        let per = meta.image_size * meta.image_size * meta.channels.count();
         if images.len() != meta.count * per || labels.len() != meta.count * LABEL_FIELDS * 8 {
             return Err(format!("images.u8 / labels.f64 do not hold the {} samples meta.json names", meta.count));
         }

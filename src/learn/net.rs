@@ -38,11 +38,17 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::conv::{conv_trunk, linear, multiversioned};
+use crate::sim::camera::Channels;
 
 /// Side of the square input image, in pixels.
 pub const IMAGE_SIZE: usize = 64;
 /// Bytes of one RGB input image (`64 × 64 × 3`, row-major, top row first, RGB interleaved).
 pub const IMAGE_BYTES: usize = IMAGE_SIZE * IMAGE_SIZE * 3;
+
+/// Bytes of one input image with `channels` bytes per pixel.
+pub fn image_bytes(channels: Channels) -> usize {
+    IMAGE_SIZE * IMAGE_SIZE * channels.count()
+}
 /// Network outputs: x, y (metres after scaling), sin θ, cos θ.
 pub const OUTPUTS: usize = 4;
 
@@ -50,6 +56,9 @@ pub const OUTPUTS: usize = 4;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct NetConfig {
+    /// Input image: `rgb` (the paper's) or `rgbd` (the wrist camera's depth as a fourth channel;
+    /// collection and the approach then render depth too).
+    pub input: Channels,
     /// Output channels of the four conv 3×3 layers (each followed by ReLU and a 2×2 max-pool);
     /// "base" 16/32/32/64 (default), "wide" 32/64/64/128.
     pub channels: [usize; 4],
@@ -70,6 +79,7 @@ pub struct NetConfig {
 impl Default for NetConfig {
     fn default() -> Self {
         Self {
+            input: Channels::Rgb,
             channels: [16, 32, 32, 64],
             hidden: [256, 128, 64],
             dropout: 0.2,
@@ -150,7 +160,7 @@ impl Net {
             Ok(t)
         };
         let mut convs = Vec::new();
-        let mut cin = 3;
+        let mut cin = cfg.input.count();
         for (i, &cout) in cfg.channels.iter().enumerate() {
             let fan_in = cin * 9;
             let w = uniform_init(&mut rng, cout * fan_in, fan_in, 2f32.sqrt());
@@ -217,8 +227,9 @@ impl Net {
     /// `grad`: build the autograd graph (training) or not (inference).
     pub fn features(&self, images: &Tensor, heights: Option<&Tensor>, grad: bool) -> Result<Tensor> {
         let (n, h, w, c) = images.dims4()?;
-        if h != IMAGE_SIZE || w != IMAGE_SIZE || c != 3 {
-            bail!("Net: images must be [n, {IMAGE_SIZE}, {IMAGE_SIZE}, 3] (NHWC), got {:?}", images.dims());
+        let cin = self.cfg.input.count();
+        if h != IMAGE_SIZE || w != IMAGE_SIZE || c != cin {
+            bail!("Net: images must be [n, {IMAGE_SIZE}, {IMAGE_SIZE}, {cin}] (NHWC), got {:?}", images.dims());
         }
         let param = |t: &Tensor| if grad { t.clone() } else { t.detach() };
         let feat = match self.conv_impl {
@@ -358,36 +369,49 @@ impl Net {
     }
 }
 
-/// Builds the NHWC batch `[n, 64, 64, 3]` f32 in [0, 1] from RGB byte images (64·64·3 bytes
-/// each, row-major, top row first, RGB interleaved). With `jitter = Some((a, rng))` each image
-/// gets one additive offset per channel, uniform in [−a, a] (the author uses a = 0.1), and the
-/// result is clamped to [0, 1].
-pub fn images_to_tensor<I: AsRef<[u8]>>(images: &[I], jitter: Option<(f32, &mut ChaCha8Rng)>) -> Result<Tensor> {
+/// Builds the NHWC batch `[n, 64, 64, c]` f32 in [0, 1] from byte images of `channels` bytes
+/// per pixel (64·64·c bytes each, row-major, top row first, R, G, B and for RGB-D the depth
+/// byte). With `jitter = Some((a, rng))` each image gets one additive offset per colour channel,
+/// uniform in [−a, a] (the author uses a = 0.1), and the result is clamped to [0, 1]; depth is
+/// never jittered.
+pub fn images_to_tensor<I: AsRef<[u8]>>(
+    images: &[I],
+    channels: Channels,
+    jitter: Option<(f32, &mut ChaCha8Rng)>,
+) -> Result<Tensor> {
     let n = images.len();
-    let mut data = Vec::with_capacity(n * IMAGE_BYTES);
+    let c = channels.count();
+    let bytes = image_bytes(channels);
+    let mut data = Vec::with_capacity(n * bytes);
     let mut jitter = jitter;
     for (i, img) in images.iter().enumerate() {
         let img = img.as_ref();
-        if img.len() != IMAGE_BYTES {
-            bail!("images_to_tensor: image {i} has {} bytes, expected {IMAGE_BYTES}", img.len());
+        if img.len() != bytes {
+            bail!("images_to_tensor: image {i} has {} bytes, expected {bytes} ({})", img.len(), channels.name());
         }
-        let offs = match jitter.as_mut() {
-            Some((a, rng)) if *a > 0.0 => {
+        let mut offs = [0.0f32; 4];
+        if let Some((a, rng)) = jitter.as_mut() {
+            if *a > 0.0 {
                 let a = *a;
-                [rng.gen_range(-a..=a), rng.gen_range(-a..=a), rng.gen_range(-a..=a)]
+                offs[..3].copy_from_slice(&[rng.gen_range(-a..=a), rng.gen_range(-a..=a), rng.gen_range(-a..=a)]);
             }
-            _ => [0.0; 3],
-        };
-        if offs == [0.0; 3] {
+        }
+        if offs == [0.0; 4] {
             data.extend(img.iter().map(|&b| b as f32 * (1.0 / 255.0)));
         } else {
-            data.extend(
-                img.chunks_exact(3)
-                    .flat_map(|px| [0, 1, 2].map(|c| (px[c] as f32 * (1.0 / 255.0) + offs[c]).clamp(0.0, 1.0))),
-            );
+            data.extend(img.chunks_exact(c).flat_map(|px| {
+                px.iter().zip(offs).map(|(&b, o)| {
+                    let v = b as f32 * (1.0 / 255.0);
+                    if o == 0.0 {
+                        v
+                    } else {
+                        (v + o).clamp(0.0, 1.0)
+                    }
+                })
+            }));
         }
     }
-    Tensor::from_vec(data, (n, IMAGE_SIZE, IMAGE_SIZE, 3), &Device::Cpu)
+    Tensor::from_vec(data, (n, IMAGE_SIZE, IMAGE_SIZE, c), &Device::Cpu)
 }
 
 /// Heights (metres) as the `[n, 1]` tensor [`Net::forward`] takes.
@@ -591,7 +615,7 @@ mod tests {
     fn batch(n: usize, seed: u64) -> (Tensor, Tensor, Tensor) {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let imgs: Vec<Vec<u8>> = (0..n).map(|_| (0..IMAGE_BYTES).map(|_| rng.gen()).collect()).collect();
-        let x = images_to_tensor(&imgs, None).unwrap();
+        let x = images_to_tensor(&imgs, Channels::Rgb, None).unwrap();
         let h = heights_to_tensor(&(0..n).map(|i| 0.1 + 0.01 * i as f32).collect::<Vec<_>>()).unwrap();
         let t: Vec<[f32; 4]> = (0..n).map(|i| [0.01 * i as f32, -0.02, 0.5, 0.8]).collect();
         (x, h, targets_to_tensor(&t).unwrap())
@@ -698,10 +722,43 @@ mod tests {
     #[test]
     fn jitter_is_seeded_and_clamped() {
         let img = vec![[255u8; IMAGE_BYTES], [0u8; IMAGE_BYTES]];
-        let a = images_to_tensor(&img, Some((0.1, &mut ChaCha8Rng::seed_from_u64(1)))).unwrap();
-        let b = images_to_tensor(&img, Some((0.1, &mut ChaCha8Rng::seed_from_u64(1)))).unwrap();
+        let a = images_to_tensor(&img, Channels::Rgb, Some((0.1, &mut ChaCha8Rng::seed_from_u64(1)))).unwrap();
+        let b = images_to_tensor(&img, Channels::Rgb, Some((0.1, &mut ChaCha8Rng::seed_from_u64(1)))).unwrap();
         let av = a.flatten_all().unwrap().to_vec1::<f32>().unwrap();
         assert_eq!(av, b.flatten_all().unwrap().to_vec1::<f32>().unwrap());
         assert!(av.iter().all(|v| (0.0..=1.0).contains(v)));
+    }
+
+    #[test]
+    fn rgbd_net_takes_four_channels_and_jitter_leaves_depth_alone() {
+        let bytes = image_bytes(Channels::Rgbd);
+        let img: Vec<u8> = (0..bytes).map(|i| (i * 37 % 251) as u8).collect();
+        let x = images_to_tensor(&[&img], Channels::Rgbd, Some((0.1, &mut ChaCha8Rng::seed_from_u64(3)))).unwrap();
+        assert_eq!(x.dims(), &[1, IMAGE_SIZE, IMAGE_SIZE, 4]);
+        let v = x.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+        for (k, (&got, &b)) in v.iter().zip(&img).enumerate() {
+            let raw = b as f32 * (1.0 / 255.0);
+            if k % 4 == 3 {
+                assert_eq!(got, raw, "depth byte {k} was jittered");
+            }
+        }
+        assert!(v.iter().zip(&img).enumerate().any(|(k, (&g, &b))| k % 4 != 3 && g != b as f32 * (1.0 / 255.0)));
+        let cfg = NetConfig { input: Channels::Rgbd, ..NetConfig::default() };
+        let net = Net::new(cfg, ConvImpl::Fast, 1).unwrap();
+        let h = heights_to_tensor(&[0.2]).unwrap();
+        assert_eq!(net.predict(&x, Some(&h)).unwrap().dims(), &[1, OUTPUTS]);
+        // An RGB batch is refused by an RGB-D network, naming the shape it wants.
+        let rgb = images_to_tensor(&[vec![0u8; IMAGE_BYTES]], Channels::Rgb, None).unwrap();
+        let e = net.predict(&rgb, Some(&h)).unwrap_err().to_string();
+        assert!(e.contains("[n, 64, 64, 4]"), "{e}");
+        // And the stock convolution agrees with the fast one on four channels.
+        let mut stock =
+            Net::new(NetConfig { input: Channels::Rgbd, ..NetConfig::default() }, ConvImpl::Fast, 1).unwrap();
+        stock.set_conv_impl(ConvImpl::Stock);
+        let a = net.predict(&x, Some(&h)).unwrap().to_vec2::<f32>().unwrap();
+        let b = stock.predict(&x, Some(&h)).unwrap().to_vec2::<f32>().unwrap();
+        for (u, w) in a[0].iter().zip(&b[0]) {
+            assert!((u - w).abs() < 1e-4, "{u} vs {w}");
+        }
     }
 }

@@ -190,7 +190,7 @@ pub fn split(ds: &Dataset, val_fraction: f64, seed: u64) -> (Vec<usize>, Vec<usi
 /// Tensors of a batch: images, heights (tcp z above the table, m), targets (x, y, sin, cos).
 pub fn batch(ds: &Dataset, idx: &[usize], jitter: Option<(f32, &mut ChaCha8Rng)>) -> Result<(Tensor, Tensor, Tensor)> {
     let imgs: Vec<&[u8]> = idx.iter().map(|&i| ds.image(i)).collect();
-    let x = images_to_tensor(&imgs, jitter)?;
+    let x = images_to_tensor(&imgs, ds.channels(), jitter)?;
     let h = heights_to_tensor(&idx.iter().map(|&i| ds.samples[i].tcp[2] as f32).collect::<Vec<_>>())?;
     let t: Vec<[f32; 4]> = idx
         .iter()
@@ -278,6 +278,13 @@ pub fn train(
     cfg.validate().map_err(|m| Error::Config { source_name: "train".into(), message: m })?;
     if ds.len() < 2 {
         return Err(Error::Invalid(format!("dataset for {scene} has {} samples; need at least 2", ds.len())));
+    }
+    if ds.channels() != cfg.net.input {
+        return Err(Error::Invalid(format!(
+            "the dataset for {scene} holds {} images but train.net.input is {}; collect it again with the same input",
+            ds.channels().name(),
+            cfg.net.input.name()
+        )));
     }
     let t0 = Instant::now();
     let (tr, va) = split(ds, cfg.val_fraction, seed);

@@ -1,5 +1,6 @@
 //! Offscreen cameras through mujoco-rs' EGL renderer (Mesa's software device is fine): the
-//! 64×64 wrist camera the networks see, and a third-person camera for people.
+//! 64×64 wrist camera the networks see (RGB, or RGB-D with MuJoCo's depth buffer as a fourth
+//! channel), and a third-person camera for people.
 //!
 //! Settings are chosen for speed: the scenes turn MuJoCo's shadow map and multisampling off
 //! (`scenes/common/arena.xml`), sites are hidden, and llvmpipe rasterises in the calling thread
@@ -11,6 +12,7 @@ use std::sync::Once;
 use mujoco_rs::prelude::*;
 use mujoco_rs::renderer::MjRenderer;
 use mujoco_rs::wrappers::mj_model::traits::ModelType;
+use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
 use crate::sim::robot::ArmHandles;
@@ -59,6 +61,45 @@ impl Image {
     }
 }
 
+/// What a wrist image holds per pixel: RGB (the paper's input) or RGB-D (a fourth byte, the
+/// distance from the camera, [`depth_byte`]; the paper names 3D vision as future work).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Channels {
+    /// 3 bytes per pixel: R, G, B.
+    #[default]
+    Rgb,
+    /// 4 bytes per pixel: R, G, B, depth.
+    Rgbd,
+}
+
+impl Channels {
+    /// Bytes (and network input channels) per pixel: 3 or 4.
+    pub fn count(self) -> usize {
+        match self {
+            Channels::Rgb => 3,
+            Channels::Rgbd => 4,
+        }
+    }
+
+    /// "rgb" or "rgbd".
+    pub fn name(self) -> &'static str {
+        match self {
+            Channels::Rgb => "rgb",
+            Channels::Rgbd => "rgbd",
+        }
+    }
+}
+
+/// Depth (m from the camera) that the depth byte's 255 stands for; nearer is linear in between
+/// (3.1 mm per step). The wrist camera starts 50 cm above the table, so the table stays in range.
+pub const DEPTH_RANGE_M: f32 = 0.8;
+
+/// The depth byte of a distance `d` (m): `round(255 · d / DEPTH_RANGE_M)`, clamped to 0..=255.
+pub fn depth_byte(d: f32) -> u8 {
+    (d / DEPTH_RANGE_M * 255.0).round().clamp(0.0, 255.0) as u8
+}
+
 static LP_THREADS: Once = Once::new();
 
 fn single_thread_rasteriser() {
@@ -74,12 +115,25 @@ pub struct Camera {
     renderer: MjRenderer,
     width: usize,
     height: usize,
+    channels: Channels,
 }
 
 impl Camera {
     /// A camera rendering the model's camera `cam_id` at `width`×`height`. `show_group3`
     /// shows geom group 3 (task-space outline and other marks for people).
     pub fn new(model: &MjModel, cam_id: usize, width: usize, height: usize, show_group3: bool) -> Result<Self> {
+        Self::with_channels(model, cam_id, width, height, show_group3, Channels::Rgb)
+    }
+
+    /// [`Camera::new`] delivering `channels` per pixel in [`Camera::render_into`].
+    pub fn with_channels(
+        model: &MjModel,
+        cam_id: usize,
+        width: usize,
+        height: usize,
+        show_group3: bool,
+        channels: Channels,
+    ) -> Result<Self> {
         single_thread_rasteriser();
         let vis = &model.vis().global;
         if width > vis.offwidth as usize || height > vis.offheight as usize {
@@ -97,7 +151,7 @@ impl Camera {
             .height(height as u32)
             .camera(MjvCamera::new_fixed(cam_id))
             .rgb(true)
-            .depth(false)
+            .depth(channels == Channels::Rgbd)
             .build(model)
             .map_err(|e| Error::Render {
                 message: format!("the EGL renderer did not start ({e:?})"),
@@ -106,12 +160,17 @@ impl Camera {
         let opts = renderer.opts_mut();
         opts.sitegroup = [0; 6];
         opts.geomgroup = [1, 1, 1, show_group3 as u8, 0, 0];
-        Ok(Camera { renderer, width, height })
+        Ok(Camera { renderer, width, height, channels })
     }
 
-    /// The wrist camera at `size`×`size`.
+    /// The wrist camera at `size`×`size`, RGB.
     pub fn wrist(model: &MjModel, arm: &ArmHandles, size: usize) -> Result<Self> {
         Self::new(model, arm.wrist_cam, size, size, false)
+    }
+
+    /// The wrist camera at `size`×`size` delivering what a network takes (`channels`).
+    pub fn wrist_for(model: &MjModel, arm: &ArmHandles, size: usize, channels: Channels) -> Result<Self> {
+        Self::with_channels(model, arm.wrist_cam, size, size, false, channels)
     }
 
     /// The third-person camera.
@@ -119,28 +178,51 @@ impl Camera {
         Self::new(model, arm.scene_cam, width, height, true)
     }
 
-    /// Renders the current state into a new image.
+    /// Renders the current state into a new RGB image (a depth channel is left out).
     pub fn render<M: ModelType>(&mut self, data: &mut MjData<M>) -> Result<Image> {
-        let mut rgb = vec![0u8; self.width * self.height * 3];
-        self.render_into(data, &mut rgb)?;
+        let rgb = self.draw(data)?.to_vec();
         Ok(Image { width: self.width, height: self.height, rgb })
     }
 
-    /// Renders the current state into `out` (width·height·3 bytes).
-    pub fn render_into<M: ModelType>(&mut self, data: &mut MjData<M>, out: &mut [u8]) -> Result<()> {
+    fn draw<M: ModelType>(&mut self, data: &mut MjData<M>) -> Result<&[u8]> {
         let fail =
             |e: mujoco_rs::renderer::RendererError| Error::Render { message: format!("{e:?}"), hint: EGL_HINT.into() };
         self.renderer.sync_data(data).map_err(fail)?;
         self.renderer.render().map_err(fail)?;
-        let px = self
-            .renderer
+        self.renderer
             .rgb_flat()
-            .ok_or_else(|| Error::Render { message: "renderer returned no RGB buffer".into(), hint: String::new() })?;
-        if out.len() != px.len() {
-            return Err(Error::Invalid(format!("render buffer holds {} bytes, image needs {}", out.len(), px.len())));
+            .ok_or_else(|| Error::Render { message: "renderer returned no RGB buffer".into(), hint: String::new() })
+    }
+
+    /// Renders the current state into `out`: width·height·[`Camera::channels`] bytes, pixel
+    /// by pixel R, G, B (and the [`depth_byte`]).
+    pub fn render_into<M: ModelType>(&mut self, data: &mut MjData<M>, out: &mut [u8]) -> Result<()> {
+        let c = self.channels.count();
+        let need = self.width * self.height * c;
+        if out.len() != need {
+            return Err(Error::Invalid(format!("render buffer holds {} bytes, image needs {need}", out.len())));
         }
-        out.copy_from_slice(px);
+        self.draw(data)?;
+        let px = self.renderer.rgb_flat().unwrap_or(&[]);
+        match self.channels {
+            Channels::Rgb => out.copy_from_slice(px),
+            Channels::Rgbd => {
+                let depth = self.renderer.depth_flat().ok_or_else(|| Error::Render {
+                    message: "renderer returned no depth buffer".into(),
+                    hint: String::new(),
+                })?;
+                for ((o, rgb), &d) in out.chunks_exact_mut(4).zip(px.chunks_exact(3)).zip(depth) {
+                    o[..3].copy_from_slice(rgb);
+                    o[3] = depth_byte(d);
+                }
+            }
+        }
         Ok(())
+    }
+
+    /// What [`Camera::render_into`] delivers per pixel.
+    pub fn channels(&self) -> Channels {
+        self.channels
     }
 
     /// Image size (width, height).

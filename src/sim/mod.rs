@@ -11,7 +11,7 @@ pub mod scene;
 pub mod settings;
 pub mod world;
 
-pub use camera::{Camera, Image};
+pub use camera::{Camera, Channels, Image};
 pub use motion::{LineMove, Twist};
 pub use pose::{vertical, Pose};
 pub use settings::WorldSettings;

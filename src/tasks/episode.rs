@@ -189,10 +189,24 @@ fn fnv1a(s: &str) -> u64 {
     s.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
 }
 
+/// Why a pose is redrawn when the demo replayed from the true bottleneck fails there.
+pub const ORACLE_FAILS: &str = "the demo replayed from the true bottleneck fails";
+
+/// Which poses [`sample_object_poses`] redraws.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PoseChecks {
+    /// Physically impossible whatever the method: the base, the approach region, the arm's
+    /// reach at the bottleneck and along the demo's replay ([`poses::impossible`]).
+    Kinematic,
+    /// Those, and poses on which the demo replayed from the true bottleneck fails (an oracle
+    /// episode per pose; the benches' poses, so the Oracle row measures nothing but the sim).
+    Oracle,
+}
+
 /// `n` test poses for the task of `env` with its `demo`, seeded by `seed` and the task's name (so
 /// a task's poses do not depend on which other tasks run), drawn over `range` of the task space
-/// (see [`poses`]); impossible poses (the base, the approach region, the arm's reach at the
-/// bottleneck and along the demo's replay) are redrawn and counted.
+/// (see [`poses`]); poses that fail `checks` are redrawn and counted. Pose i is the i-th draw
+/// that passes, so more poses extend fewer.
 pub fn sample_object_poses(
     env: &mut TaskEnv,
     demo: &Demo,
@@ -200,23 +214,29 @@ pub fn sample_object_poses(
     n: usize,
     seed: u64,
     range: PoseRange,
+    checks: PoseChecks,
 ) -> Result<DrawnPoses> {
-    let task = env.task();
-    let footprint = task.spec().footprint;
+    let (name, footprint) = (env.task().name().to_string(), env.task().spec().footprint);
     if range == PoseRange::Inset && ts.size / 2.0 < footprint {
         return Err(Error::Invalid(format!(
-            "task '{}': its footprint (radius {:.0} mm) does not fit the {:.0} cm task space",
-            task.name(),
+            "task '{name}': its footprint (radius {:.0} mm) does not fit the {:.0} cm task space",
             footprint * 1e3,
             ts.size * 100.0
         )));
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ fnv1a(task.name()));
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ fnv1a(&name));
     let dt = 1.0 / demo.control_hz;
-    let world = &mut env.world;
-    poses::draw(&mut rng, ts, range.half_width(ts, footprint), n, &format!("task '{}'", task.name()), |p| {
+    let opts = EpisodeOptions::default();
+    poses::draw(&mut rng, ts, range.half_width(ts, footprint), n, &format!("task '{name}'"), |p| {
         let b = demo.bottleneck(p);
-        poses::impossible(world, ts, p, footprint, &b, &poses::demo_path(demo, &b, dt, 10))
+        if let Some(why) = poses::impossible(&mut env.world, ts, p, footprint, &b, &poses::demo_path(demo, &b, dt, 10))
+        {
+            return Ok(Some(why));
+        }
+        if checks == PoseChecks::Oracle && !run_episode(env, demo, p, &EpisodeStart::Oracle, &opts)?.success {
+            return Ok(Some(ORACLE_FAILS.into()));
+        }
+        Ok(None)
     })
 }
 

@@ -102,14 +102,15 @@ impl DrawnPoses {
 }
 
 /// Draws `n` poses from `rng`: position uniform within ±`half` of the task space's centre, yaw
-/// within ±[`YAW_RANGE`]; a draw for which `impossible` gives a reason is replaced by the next.
+/// within ±[`YAW_RANGE`]; a draw for which `impossible` gives a reason is replaced by the next
+/// (an error from `impossible` ends the draw).
 pub fn draw(
     rng: &mut ChaCha8Rng,
     ts: &TaskSpace,
     half: f64,
     n: usize,
     what: &str,
-    mut impossible: impl FnMut(&ObjectPose) -> Option<String>,
+    mut impossible: impl FnMut(&ObjectPose) -> Result<Option<String>>,
 ) -> Result<DrawnPoses> {
     let mut out = DrawnPoses::default();
     let budget = 1000 + 100 * n;
@@ -126,7 +127,7 @@ pub fn draw(
         }
         let mut u = |h: f64| if h > 0.0 { rng.gen_range(-h..=h) } else { 0.0 };
         let p = ObjectPose { x: ts.center_x + u(half), y: ts.center_y + u(half), yaw: u(YAW_RANGE) };
-        match impossible(&p) {
+        match impossible(&p)? {
             None => out.poses.push(p),
             Some(reason) => match out.redrawn.iter_mut().find(|(r, _)| *r == reason) {
                 Some((_, k)) => *k += 1,
@@ -207,7 +208,7 @@ mod tests {
     fn full_range_spans_the_task_space_and_inset_does_not() {
         let ts = TaskSpace::default();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
-        let d = draw(&mut rng, &ts, PoseRange::Full.half_width(&ts, 0.1), 400, "t", |_| None).unwrap();
+        let d = draw(&mut rng, &ts, PoseRange::Full.half_width(&ts, 0.1), 400, "t", |_| Ok(None)).unwrap();
         let (mut lo, mut hi) = ([f64::MAX; 3], [f64::MIN; 3]);
         for p in &d.poses {
             for (k, v) in [p.x - ts.center_x, p.y - ts.center_y, p.yaw].into_iter().enumerate() {
@@ -226,14 +227,14 @@ mod tests {
     #[test]
     fn impossible_draws_are_replaced_and_counted_and_the_sequence_is_prefix_stable() {
         let ts = TaskSpace::default();
-        let far = |p: &ObjectPose| (p.x > ts.center_x + 0.1).then(|| "far".to_string());
+        let far = |p: &ObjectPose| Ok((p.x > ts.center_x + 0.1).then(|| "far".to_string()));
         let a = draw(&mut rng_for(3, "x"), &ts, 0.2, 50, "t", far).unwrap();
         assert!(a.poses.iter().all(|p| p.x <= ts.center_x + 0.1));
         assert!(a.redrawn_total() > 5, "about a quarter of the draws are far: {:?}", a.redrawn);
         assert_eq!(a.redrawn[0].0, "far");
         let b = draw(&mut rng_for(3, "x"), &ts, 0.2, 20, "t", far).unwrap();
         assert_eq!(b.poses[..], a.poses[..20]);
-        let none = draw(&mut rng_for(3, "x"), &ts, 0.2, 3, "obj", |_| Some("never".into()));
+        let none = draw(&mut rng_for(3, "x"), &ts, 0.2, 3, "obj", |_| Ok(Some("never".into())));
         let e = none.unwrap_err().to_string();
         assert!(e.contains("obj") && e.contains("never"), "{e}");
     }
