@@ -25,6 +25,7 @@ use serde::{Deserialize, Serialize};
 use crate::bench::approach::{approach, correct, ApproachOptions, Predictor};
 use crate::bench::plan::{balance, deal_episodes, mine, Seeds, Shard};
 use crate::bench::units::{at_h, episode_unit, network, AtH, Code, Stored};
+use crate::bench::video;
 use crate::bench::Hooks;
 use crate::cache::{Cache, Unit};
 use crate::config::Config;
@@ -424,6 +425,10 @@ fn run_one(
     let start = vertical(ts.center_x, ts.center_y, ts.start_height, yaw_of(&demo.bottleneck_in_robot.rotation));
     env.reset(object, &start, demo.initial_gripper())?;
     env.world.settle();
+    if record.is_some() {
+        env.world.start_recording(video::every(&env.world));
+    }
+    let mut phases = vec![video::Phase { from: 0, label: "approach", colour: video::APPROACH }];
     let mut frames = Vec::new();
     let mut snap = |w: &mut World, cam: &mut Camera, third: &mut Option<&mut Camera>, label: &str| -> Result<()> {
         if let Some(t) = third.as_deref_mut() {
@@ -450,20 +455,33 @@ fn run_one(
         let (_, h_mm, deg) = reach_error(&xyz_yaw(&env.world.tcp_pose()), &tp);
         before_correction = Some([h_mm, deg]);
         let g = Predictor { trained: &nets.g, mc_samples: MC_SAMPLES };
+        phases.push(video::Phase { from: env.world.recorded(), label: "correction", colour: video::CORRECTION });
         correct(&mut env.world, cam, &g, truth.translation.z)?;
         snap(&mut env.world, cam, &mut third, "correction")?;
     }
     let reached = env.world.tcp_pose();
     let r = xyz_yaw(&reached);
     let (error_mm, error_h_mm, error_deg) = reach_error(&r, &tp);
+    phases.push(video::Phase { from: env.world.recorded(), label: "replay", colour: video::REPLAY });
     let outcome = finish_episode(env, demo, &EpisodeOptions::default());
+    let recording = env.world.stop_recording();
     snap(&mut env.world, cam, &mut third, if outcome.success { "success" } else { "failure" })?;
     let mut reason = outcome.reason.clone();
     if a.timed_out {
         reason = Some(format!("approach did not reach h within {} steps; {}", a.steps, reason.unwrap_or_default()));
     }
     if let Some(dir) = record {
-        save_strip(&dir.join(setup.task.name()).join(format!("{}-{p:03}.png", m.slug())), &frames)?;
+        let stem = video::episode_stem(dir, setup.task.name(), m.slug(), seed, p);
+        save_strip(&stem.with_extension("png"), &frames)?;
+        let w = &env.world;
+        video::write_gif(
+            &stem.with_extension("gif"),
+            w.model(),
+            &w.arm,
+            cfg.camera.wrist_size,
+            &recording.states,
+            &phases,
+        )?;
     }
     Ok(Episode {
         task: setup.task.name().to_string(),

@@ -9,6 +9,7 @@ pub mod imitation;
 pub mod plan;
 pub mod reaching;
 pub mod units;
+pub mod video;
 
 /// Progress hooks of a benchmark run (the command line draws bars with them; tests pass no-ops).
 pub struct Hooks<'a> {

@@ -351,7 +351,8 @@ pub struct ImitationArgs {
     /// Output directory of imitation.{md,csv,tex,json,png}.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
-    /// Write a PNG strip per episode (third-person and wrist views at the key moments) here.
+    /// Write a video (animated GIF: third-person and wrist views, ~10 fps) and a PNG strip (the
+    /// key moments) per episode here, as TASK/METHOD-sSEED-pPOSE.{gif,png}, with an index.md.
     #[arg(long)]
     pub record: Option<PathBuf>,
     /// Directory of the demo files (default: assets/demos).
@@ -393,6 +394,11 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
         return Ok(());
     };
     let prov = provenance(started, &run.stages, t0, &cache);
+    if let Some(dir) = &a.record {
+        let index = dir.join("index.md");
+        crate::files::write_atomic(&index, crate::report::imitation::record_index(&run, &prov).as_bytes())?;
+        println!("wrote {} (a video and a strip per episode)", index.display());
+    }
     let r = crate::report::imitation::report(&run, prov)?;
     crate::report::imitation::write(&r, &a.out, &stem)?;
     print!("{:30}", "method");

@@ -494,3 +494,28 @@ pub fn write(r: &ImitationReport, out: &Path, stem: &str) -> Result<()> {
         r.paper.iter().map(|m| (m.name.clone(), m.success_pct.clone(), m.average)).collect();
     crate::report::figure::success_bars(&r.tasks, &sim, &pap, &out.join(format!("{stem}.png")))
 }
+
+/// `DIR/index.md` of a `--record DIR` run: the provenance, then one row per episode with its
+/// outcome and links to its video and strip.
+pub fn record_index(run: &ImitationRun, provenance: &Provenance) -> String {
+    let mut s = provenance.markdown();
+    s.push_str("\n# Recorded episodes\n\nEach video shows the third-person view beside the wrist camera (3× larger); the bar \
+                under them fills as the episode plays: blue while approaching, orange for g's correction, green for the \
+                replay of the demo. Each strip holds the key moments.\n\n");
+    s.push_str("| task | method | seed | pose | result | error at h (mm) | video | strip |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n");
+    for e in &run.episodes {
+        let Some(m) = run.methods.iter().find(|m| m.name() == e.method) else { continue };
+        let stem = crate::bench::video::episode_stem(Path::new(""), &e.task, m.slug(), e.seed, e.pose);
+        let stem = stem.to_string_lossy();
+        s.push_str(&format!(
+            "| {} | {} | {} | {} | {} | {:.1} | [gif]({stem}.gif) | [png]({stem}.png) |\n",
+            e.task,
+            e.method,
+            e.seed,
+            e.pose,
+            if e.success { "success".to_string() } else { format!("failure: {}", e.reason.as_deref().unwrap_or("")) },
+            e.error_h_mm,
+        ));
+    }
+    s
+}

@@ -27,6 +27,19 @@ pub struct StepReport {
     pub speed_demand: f64,
 }
 
+/// What a recorded state holds: MuJoCo's whole integration state (`mjSTATE_INTEGRATION`:
+/// positions, velocities, mocap poses, controls, …), enough to redraw the scene exactly.
+pub const RECORDED_STATE: u32 = mujoco_rs::mujoco_c::mjtState::mjSTATE_INTEGRATION as u32;
+
+/// States kept for a video while the world runs: one every `every` control steps (and at
+/// [`World::snapshot`]). Recording only copies numbers; it never changes the simulation.
+#[derive(Debug, Clone, Default)]
+pub struct Recording {
+    every: u64,
+    /// The states, in order, [`RECORDED_STATE`] each.
+    pub states: Vec<Vec<f64>>,
+}
+
 /// A MuJoCo model and state with the arm's controller.
 pub struct World {
     model: Arc<MjModel>,
@@ -43,6 +56,7 @@ pub struct World {
     pose_cmd: Pose,
     gripper_cmd: f64,
     control_steps: u64,
+    recording: Option<Recording>,
 }
 
 impl World {
@@ -97,6 +111,7 @@ impl World {
             pose_cmd: Pose::identity(),
             gripper_cmd: GRIPPER_OPEN,
             control_steps: 0,
+            recording: None,
         };
         w.reset();
         Ok(w)
@@ -195,6 +210,35 @@ impl World {
         }
         self.q_prev = self.q_cmd;
         self.control_steps += 1;
+        if self.recording.as_ref().is_some_and(|r| self.control_steps.is_multiple_of(r.every)) {
+            self.snapshot();
+        }
+    }
+
+    /// Starts keeping a state every `every` control steps (and now) for a video; replaces a
+    /// recording under way.
+    pub fn start_recording(&mut self, every: usize) {
+        self.recording = Some(Recording { every: every.max(1) as u64, states: Vec::new() });
+        self.snapshot();
+    }
+
+    /// Keeps the current state now, if recording (e.g. after a teleport).
+    pub fn snapshot(&mut self) {
+        if let Some(r) = self.recording.as_mut() {
+            let mut state = vec![0.0; self.model.state_size(RECORDED_STATE)];
+            self.data.read_state_into(RECORDED_STATE, &mut state);
+            r.states.push(state);
+        }
+    }
+
+    /// States kept so far (0 when not recording).
+    pub fn recorded(&self) -> usize {
+        self.recording.as_ref().map_or(0, |r| r.states.len())
+    }
+
+    /// Ends the recording and returns it (empty if none was under way).
+    pub fn stop_recording(&mut self) -> Recording {
+        self.recording.take().unwrap_or_default()
     }
 
     /// Commands the tcp pose `target` for this control step (IK from the previous command,
