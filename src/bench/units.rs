@@ -95,6 +95,34 @@ impl<'a> Code<'a> {
         }
         sha256_hex(text.as_bytes())[..16].to_string()
     }
+
+    /// The `.rs` files under `root/src/` whose text differs from this table (changed, missing or
+    /// new), e.g. a binary run against a checkout it was not built from.
+    pub fn differences_on_disk(&self, root: &std::path::Path) -> Vec<String> {
+        fn walk(root: &std::path::Path, dir: &std::path::Path, out: &mut Vec<String>) {
+            let Ok(rd) = std::fs::read_dir(dir) else { return };
+            for p in rd.flatten().map(|e| e.path()) {
+                if p.is_dir() {
+                    walk(root, &p, out);
+                } else if p.extension().is_some_and(|x| x == "rs") {
+                    if let Ok(rel) = p.strip_prefix(root) {
+                        out.push(rel.to_string_lossy().replace('\\', "/"));
+                    }
+                }
+            }
+        }
+        let mut on_disk = Vec::new();
+        walk(root, &root.join("src"), &mut on_disk);
+        let mut out: Vec<String> = self
+            .files
+            .iter()
+            .filter(|(p, sum)| std::fs::read(root.join(p)).map(|b| sha256_hex(&b) != *sum).unwrap_or(true))
+            .map(|(p, _)| p.to_string())
+            .collect();
+        out.extend(on_disk.into_iter().filter(|p| !self.files.iter().any(|(f, _)| f == p)));
+        out.sort();
+        out
+    }
 }
 
 fn patterns(groups: &[&[&str]], extra: Vec<String>) -> Vec<String> {
@@ -366,6 +394,26 @@ mod tests {
         let (d2, e2) = keys(&d_changed);
         assert_ne!(d0, d2);
         assert_eq!(e0, e2, "D's settings must not change E");
+    }
+
+    #[test]
+    fn the_binarys_sources_are_compared_with_a_checkout() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::create_dir_all(dir.path().join("src/sim")).unwrap();
+        std::fs::write(dir.path().join("src/lib.rs"), "a").unwrap();
+        std::fs::write(dir.path().join("src/sim/world.rs"), "b").unwrap();
+        let (a, b) = (sha256_hex(b"a"), sha256_hex(b"b"));
+        let table = [("src/lib.rs", a.as_str()), ("src/sim/world.rs", b.as_str())];
+        let code = Code::from_table(&table);
+        assert!(code.differences_on_disk(dir.path()).is_empty());
+        std::fs::write(dir.path().join("src/sim/world.rs"), "c").unwrap();
+        std::fs::write(dir.path().join("src/new.rs"), "n").unwrap();
+        assert_eq!(code.differences_on_disk(dir.path()), vec!["src/new.rs", "src/sim/world.rs"]);
+        std::fs::remove_file(dir.path().join("src/lib.rs")).unwrap();
+        assert_eq!(code.differences_on_disk(dir.path()).len(), 3);
+        // This binary and its own checkout agree.
+        let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        assert_eq!(Code::built().differences_on_disk(root), Vec::<String>::new());
     }
 
     #[test]

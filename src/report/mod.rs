@@ -54,7 +54,9 @@ pub struct Provenance {
     pub smoke: bool,
 }
 
-/// The git commit of the source tree, `-dirty` when it has uncommitted changes.
+/// The git commit of the source tree, `-dirty` when it has uncommitted changes, and a note when
+/// the running binary was not built from the checkout's `src/` (a copied or stale binary: the
+/// commit would not name the code that ran).
 pub fn git_commit() -> String {
     let root = crate::paths::data_root().to_string_lossy().into_owned();
     let root = root.as_str();
@@ -71,6 +73,14 @@ pub fn git_commit() -> String {
         .unwrap_or(false);
     if dirty {
         c.push_str("-dirty");
+    }
+    let other = crate::bench::units::Code::built().differences_on_disk(std::path::Path::new(root));
+    if !other.is_empty() {
+        c.push_str(&format!(
+            " (but this binary was built from other sources: {} of src/ differ, e.g. {})",
+            other.len(),
+            other[0]
+        ));
     }
     c
 }
