@@ -4,7 +4,9 @@
 //!
 //! Run: `cargo bench --bench train` (about 2 minutes). Criterion prints its usual estimates; at
 //! the end a table gives the median img/s of each case, the fast/stock ratio and the ratio to
-//! the JAX/XLA peer measured on the same 2-core machine (shared/design/facts.md).
+//! the JAX/XLA peer measured once on a 2-core machine (numbers below); then the training step's
+//! GFLOP/s (counted from the layer shapes) as a share of the cores' fp32 FMA peak, measured in
+//! the same run by an FMA loop on every rayon thread, so the share stands on any machine.
 //! `C2F_BENCH_QUICK=1` shortens every measurement (smoke run).
 
 use std::collections::BTreeMap;
@@ -197,6 +199,133 @@ fn summary() {
     }
 }
 
+/// fp32 FLOPs of one training step per image (forward, backward and the weight gradients of
+/// the convs and FC layers; the first conv needs no input gradient; ReLU, pooling and Adam are
+/// left out, so the count is a lower bound).
+fn train_flops_per_image(cfg: &NetConfig) -> f64 {
+    let (mut flops, mut cin, mut side) = (0.0, cfg.input.count() as f64, 64.0);
+    for (i, &cout) in cfg.channels.iter().enumerate() {
+        let macs = side * side * 9.0 * cin * cout as f64;
+        flops += 2.0 * macs * if i == 0 { 2.0 } else { 3.0 };
+        (cin, side) = (cout as f64, side / 2.0);
+    }
+    let mut fin = cfg.feature_len() as f64;
+    for fout in [cfg.hidden[0], cfg.hidden[1], cfg.hidden[2], 4] {
+        flops += 6.0 * fin * fout as f64;
+        fin = fout as f64;
+    }
+    flops
+}
+
+/// fp32 FMA lanes of the widest vector unit this CPU has (what the peak loop uses).
+fn lanes() -> (usize, &'static str) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if is_x86_feature_detected!("avx512f") {
+            return (16, "AVX-512");
+        }
+        if is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma") {
+            return (8, "AVX2+FMA");
+        }
+    }
+    (1, "scalar")
+}
+
+/// `iters` rounds of 12 independent FMA chains of `lanes()` floats; returns a checksum.
+fn fma_loop(iters: usize) -> f32 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::*;
+        #[target_feature(enable = "avx512f")]
+        unsafe fn avx512(iters: usize) -> f32 {
+            let (a, b) = (_mm512_set1_ps(0.999_9), _mm512_set1_ps(1e-7));
+            let mut acc = [_mm512_set1_ps(1.0); 12];
+            for _ in 0..iters {
+                for r in acc.iter_mut() {
+                    *r = _mm512_fmadd_ps(*r, a, b);
+                }
+            }
+            acc.iter().map(|&r| _mm512_reduce_add_ps(r)).sum()
+        }
+        #[target_feature(enable = "avx2,fma")]
+        unsafe fn avx2(iters: usize) -> f32 {
+            let (a, b) = (_mm256_set1_ps(0.999_9), _mm256_set1_ps(1e-7));
+            let mut acc = [_mm256_set1_ps(1.0); 12];
+            for _ in 0..iters {
+                for r in acc.iter_mut() {
+                    *r = _mm256_fmadd_ps(*r, a, b);
+                }
+            }
+            let mut out = [0f32; 8];
+            let mut sum = 0.0;
+            for r in acc {
+                _mm256_storeu_ps(out.as_mut_ptr(), r);
+                sum += out.iter().sum::<f32>();
+            }
+            sum
+        }
+        match lanes().0 {
+            // SAFETY: the features were detected at run time.
+            16 => return unsafe { avx512(iters) },
+            8 => return unsafe { avx2(iters) },
+            _ => {}
+        }
+    }
+    let mut acc = [1.0f32; 12];
+    for _ in 0..iters {
+        for r in acc.iter_mut() {
+            *r = r.mul_add(0.999_9, 1e-7);
+        }
+    }
+    acc.iter().sum()
+}
+
+/// The cores' fp32 FMA peak in GFLOP/s: the FMA loop on every rayon thread at once (the way
+/// training uses them), best of 7 (it varies by ±20 % from run to run on a shared VM).
+fn peak_gflops() -> f64 {
+    use rayon::prelude::*;
+    let threads = rayon::current_num_threads();
+    let iters = 80_000_000;
+    let flops = (threads * iters * 12 * lanes().0 * 2) as f64;
+    (0..7)
+        .map(|_| {
+            let t0 = Instant::now();
+            let s: f32 = (0..threads).into_par_iter().map(|_| fma_loop(black_box(iters))).sum();
+            black_box(s);
+            flops / t0.elapsed().as_secs_f64() / 1e9
+        })
+        .fold(0.0, f64::max)
+}
+
+fn peak_share() {
+    let peak = peak_gflops();
+    let (l, name) = lanes();
+    println!();
+    println!(
+        "## Training step against the cores' fp32 peak ({peak:.0} GFLOP/s: {name}, {l} lanes, {} threads, measured now)",
+        rayon::current_num_threads()
+    );
+    println!();
+    println!(
+        "| case | MFLOP per image | img/s (median [best]) | GFLOP/s (median [best]) | share of peak (median [best]) |"
+    );
+    println!("| --- | --- | --- | --- | --- |");
+    for (w, cfg) in widths() {
+        let id = format!("train/{w}/fast");
+        let f = train_flops_per_image(&cfg);
+        if let (Some(m), Some(b)) = (median(&id), best(&id)) {
+            let (rm, rb) = (BS as f64 / m, BS as f64 / b);
+            let (gm, gb) = (rm * f / 1e9, rb * f / 1e9);
+            println!(
+                "| train bs32 {w} fast | {:.1} | {rm:.0} [{rb:.0}] | {gm:.0} [{gb:.0}] | {:.0} % [{:.0} %] |",
+                f / 1e6,
+                100.0 * gm / peak,
+                100.0 * gb / peak
+            );
+        }
+    }
+}
+
 fn main() {
     let quick = std::env::var_os("C2F_BENCH_QUICK").is_some();
     let mut c = Criterion::default().configure_from_args();
@@ -204,4 +333,5 @@ fn main() {
     bench_infer(&mut c, quick);
     c.final_summary();
     summary();
+    peak_share();
 }
