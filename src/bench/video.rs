@@ -71,9 +71,10 @@ pub fn write_gif(
     let mut wrist = Camera::wrist(model, arm, wrist_size)?;
     let ws = wrist_size * WRIST_SCALE;
     let (w, h) = (THIRD.0 + ws, THIRD.1.max(ws) + BAR);
-    let mut frames: Vec<Vec<u8>> = Vec::with_capacity(states.len());
-    for (i, state) in states.iter().enumerate() {
-        data.set_state(state, RECORDED_STATE)
+    let n = states.len();
+    // Frames are drawn when the encoder asks for them, so a long episode never holds them all.
+    let frame = |i: usize| -> Result<Vec<u8>> {
+        data.set_state(&states[i], RECORDED_STATE)
             .map_err(|e| Error::Invalid(format!("recorded state {i} does not fit the model ({e:?})")))?;
         data.forward();
         let t = third.render(&mut data)?;
@@ -92,19 +93,21 @@ pub fn write_gif(
             }
         }
         // The bar: the episode's phases in their colours up to this frame, light grey after.
-        let filled = (w * (i + 1)).div_ceil(states.len());
+        let filled = (w * (i + 1)).div_ceil(n);
         for x in 0..w {
-            let c = if x < filled { phase_at(phases, x * states.len() / w) } else { [220; 3] };
+            let c = if x < filled { phase_at(phases, x * n / w) } else { [220; 3] };
             for y in h - BAR..h {
                 put(x, y, &c);
             }
         }
-        frames.push(img);
-    }
-    let buf = encode_gif(w, h, &frames)
-        .map_err(|e| Error::Invalid(format!("{}: GIF encoding failed: {e}", path.display())))?;
+        Ok(img)
+    };
+    let buf = encode_gif(w, h, n, frame).map_err(|e| match e {
+        Error::Invalid(m) => Error::Invalid(format!("{}: {m}", path.display())),
+        other => other,
+    })?;
     crate::files::write_atomic(path, &buf)?;
-    Ok(frames.len())
+    Ok(n)
 }
 
 /// Palette index that marks "unchanged since the previous frame".
@@ -118,19 +121,16 @@ enum Palette {
 }
 
 impl Palette {
-    fn of(frames: &[Vec<u8>]) -> Palette {
+    /// The palette of `sample` (some of the video's frames).
+    fn of(sample: &[Vec<u8>]) -> Palette {
         let mut exact = std::collections::HashMap::new();
-        for p in frames.iter().flat_map(|f| f.chunks_exact(3)) {
+        for p in sample.iter().flat_map(|f| f.chunks_exact(3)) {
             let n = exact.len();
             exact.entry([p[0], p[1], p[2]]).or_insert(n as u8);
             if exact.len() >= KEEP as usize {
-                let stride = frames.len().div_ceil(8).max(1);
-                let sample: Vec<u8> = frames
-                    .iter()
-                    .step_by(stride)
-                    .flat_map(|f| f.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255]))
-                    .collect();
-                return Palette::Learnt(color_quant::NeuQuant::new(10, KEEP as usize, &sample));
+                let px: Vec<u8> =
+                    sample.iter().flat_map(|f| f.chunks_exact(3).flat_map(|p| [p[0], p[1], p[2], 255])).collect();
+                return Palette::Learnt(color_quant::NeuQuant::new(10, KEEP as usize, &px));
             }
         }
         Palette::Exact(exact)
@@ -155,25 +155,35 @@ impl Palette {
     fn index(&self, p: &[u8]) -> u8 {
         match self {
             Palette::Learnt(nq) => nq.index_of(&[p[0], p[1], p[2], 255]) as u8,
-            Palette::Exact(m) => m[&[p[0], p[1], p[2]]],
+            // A colour the sample did not have: the nearest one it had.
+            Palette::Exact(m) => m.get(&[p[0], p[1], p[2]]).copied().unwrap_or_else(|| {
+                let d = |c: &[u8; 3]| c.iter().zip(p).map(|(a, b)| (*a as i32 - *b as i32).pow(2)).sum::<i32>();
+                m.iter().min_by_key(|(c, _)| d(c)).map_or(0, |(_, &i)| i)
+            }),
         }
     }
 }
 
-/// An animated GIF of RGB frames (`w`×`h`×3 each) at [`FPS`], looping: one palette
-/// ([`Palette`]), and every frame after the first
-/// stored as the box around what changed, unchanged pixels transparent (the scene's static
-/// background costs nothing after the first frame).
-pub fn encode_gif(w: usize, h: usize, frames: &[Vec<u8>]) -> std::result::Result<Vec<u8>, gif::EncodingError> {
-    let palette = Palette::of(frames);
+/// An animated GIF of `n` RGB frames (`w`×`h`×3 each, `frame(i)` draws frame i) at [`FPS`],
+/// looping: one palette ([`Palette`], from 8 frames spread over the video), and every frame
+/// after the first stored as the box around what changed, unchanged pixels transparent (the
+/// scene's static background costs nothing after the first frame). Frames are drawn one at a
+/// time (the sample's twice).
+pub fn encode_gif(w: usize, h: usize, n: usize, mut frame: impl FnMut(usize) -> Result<Vec<u8>>) -> Result<Vec<u8>> {
+    let stride = n.div_ceil(8).max(1);
+    let sample: Vec<Vec<u8>> = (0..n).step_by(stride).map(&mut frame).collect::<Result<_>>()?;
+    let palette = Palette::of(&sample);
+    drop(sample);
     let rgb = palette.rgb();
+    let fail = |e: gif::EncodingError| Error::Invalid(format!("GIF encoding failed: {e}"));
     let mut out = Vec::new();
     {
-        let mut enc = gif::Encoder::new(&mut out, w as u16, h as u16, &rgb)?;
-        enc.set_repeat(gif::Repeat::Infinite)?;
+        let mut enc = gif::Encoder::new(&mut out, w as u16, h as u16, &rgb).map_err(fail)?;
+        enc.set_repeat(gif::Repeat::Infinite).map_err(fail)?;
         let delay = (100.0 / FPS).round() as u16;
         let mut prev: Option<Vec<u8>> = None;
-        for f in frames {
+        for i in 0..n {
+            let f = frame(i)?;
             let idx: Vec<u8> = f.chunks_exact(3).map(|p| palette.index(p)).collect();
             let (mut x0, mut y0, mut x1, mut y1) = (w, h, 0, 0);
             if let Some(p) = &prev {
@@ -208,7 +218,8 @@ pub fn encode_gif(w: usize, h: usize, frames: &[Vec<u8>]) -> std::result::Result
                 height: (y1 - y0) as u16,
                 buffer: std::borrow::Cow::Owned(buffer),
                 ..gif::Frame::default()
-            })?;
+            })
+            .map_err(fail)?;
             prev = Some(idx);
         }
     }
@@ -246,7 +257,7 @@ mod tests {
     /// Composites the decoded GIF frame by frame; returns each frame's (mean, worst) error
     /// against `frames` and whether every later frame was cropped.
     fn decode_errors(frames: &[Vec<u8>]) -> (Vec<(f64, u8)>, bool) {
-        let bytes = encode_gif(40, 30, frames).unwrap();
+        let bytes = encode_gif(40, 30, frames.len(), |i| Ok(frames[i].clone())).unwrap();
         let mut opts = gif::DecodeOptions::new();
         opts.set_color_output(gif::ColorOutput::Indexed);
         let mut d = opts.read_info(&bytes[..]).unwrap();
@@ -293,6 +304,12 @@ mod tests {
                 g
             })
             .collect();
+        // A colour only in a frame the palette's sample skipped (frame 1 of 14: every second
+        // frame is sampled) is drawn in the nearest colour the sample had.
+        let mut odd = frames.clone();
+        odd[1][..3].copy_from_slice(&[200, 40, 40]);
+        let (errs, _) = decode_errors(&odd);
+        assert_eq!(errs[1].1, 20, "{errs:?}");
         let (errs, _) = decode_errors(&graded);
         assert_eq!(errs.len(), graded.len());
         assert!(errs[0].0 < 8.0 && errs.iter().all(|&(mean, _)| mean <= errs[0].0 + 0.5), "{errs:?}");
