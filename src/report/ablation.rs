@@ -232,8 +232,9 @@ fn markdown(r: &AblationReport) -> String {
          pose against the true bottleneck), mean over objects with a 95 % hierarchical bootstrap interval (training \
          seeds, then poses within each object; the objects are strata, not resampled); *vs base*: each method's \
          position error, the level minus the base level on the same poses, with its interval and stratified \
-         sign-flip p. f val: f's validation RMS x mm, y mm, yaw °. Test poses over the whole task space. RGB-D input is not \
-         a factor yet (the networks take RGB only). `c2f bench ablation --full` adds the costly levels.\n\n",
+         sign-flip p. f val: f's validation RMS x mm, y mm, yaw °; f at h, g at h (factors that change g): each network's \
+         RMS x mm, y mm, yaw ° on the at-h check's 100 held-out views at the bottleneck height. Test poses over the \
+         whole task space. `c2f bench ablation --full` adds the costly levels.\n\n",
         r.objects.len(),
         r.objects.join(", "),
         r.poses,
