@@ -343,7 +343,12 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
                                     cfg.train.net.input,
                                 )?;
                                 let third = match opts.record {
-                                    Some(_) => Some(Camera::scene(env.world.model(), &env.world.arm, 320, 240)?),
+                                    Some(_) => Some(Camera::scene(
+                                        env.world.model(),
+                                        &env.world.arm,
+                                        video::THIRD.0,
+                                        video::THIRD.1,
+                                    )?),
                                     None => None,
                                 };
                                 *state = Some((env, cam, third));
@@ -428,7 +433,7 @@ fn run_one(
     if record.is_some() {
         env.world.start_recording(video::every(&env.world));
     }
-    let mut phases = vec![video::Phase { from: 0, label: "approach", colour: video::APPROACH }];
+    let mut phases = vec![video::Phase { from: 0, colour: video::APPROACH }];
     let mut frames = Vec::new();
     let mut snap = |w: &mut World, cam: &mut Camera, third: &mut Option<&mut Camera>, label: &str| -> Result<()> {
         if let Some(t) = third.as_deref_mut() {
@@ -455,14 +460,14 @@ fn run_one(
         let (_, h_mm, deg) = reach_error(&xyz_yaw(&env.world.tcp_pose()), &tp);
         before_correction = Some([h_mm, deg]);
         let g = Predictor { trained: &nets.g, mc_samples: MC_SAMPLES };
-        phases.push(video::Phase { from: env.world.recorded(), label: "correction", colour: video::CORRECTION });
+        phases.push(video::Phase { from: env.world.recorded(), colour: video::CORRECTION });
         correct(&mut env.world, cam, &g, truth.translation.z)?;
         snap(&mut env.world, cam, &mut third, "correction")?;
     }
     let reached = env.world.tcp_pose();
     let r = xyz_yaw(&reached);
     let (error_mm, error_h_mm, error_deg) = reach_error(&r, &tp);
-    phases.push(video::Phase { from: env.world.recorded(), label: "replay", colour: video::REPLAY });
+    phases.push(video::Phase { from: env.world.recorded(), colour: video::REPLAY });
     let outcome = finish_episode(env, demo, &EpisodeOptions::default());
     let recording = env.world.stop_recording();
     snap(&mut env.world, cam, &mut third, if outcome.success { "success" } else { "failure" })?;
@@ -473,15 +478,9 @@ fn run_one(
     if let Some(dir) = record {
         let stem = video::episode_stem(dir, setup.task.name(), m.slug(), seed, p);
         save_strip(&stem.with_extension("png"), &frames)?;
-        let w = &env.world;
-        video::write_gif(
-            &stem.with_extension("gif"),
-            w.model(),
-            &w.arm,
-            cfg.camera.wrist_size,
-            &recording.states,
-            &phases,
-        )?;
+        if let Some(t) = third {
+            video::write_gif(&stem.with_extension("gif"), env.world.model(), t, cam, &recording.states, &phases)?;
+        }
     }
     Ok(Episode {
         task: setup.task.name().to_string(),

@@ -11,13 +11,12 @@ use std::sync::Arc;
 use mujoco_rs::prelude::*;
 
 use crate::error::{Error, Result};
-use crate::sim::robot::ArmHandles;
 use crate::sim::world::RECORDED_STATE;
 use crate::sim::{Camera, World};
 
 /// Frames per second of the videos (and the rate a recording keeps states at).
 pub const FPS: f64 = 10.0;
-/// Third-person view size in a video frame.
+/// Size of the third-person camera that `--record` draws strips and videos with.
 pub const THIRD: (usize, usize) = (320, 240);
 /// The 64×64 wrist view is drawn this many times larger.
 pub const WRIST_SCALE: usize = 3;
@@ -29,8 +28,6 @@ pub const BAR: usize = 8;
 pub struct Phase {
     /// Index of the first recorded state of the phase.
     pub from: usize,
-    /// "approach", "correction", "replay".
-    pub label: &'static str,
     /// The bar's colour.
     pub colour: [u8; 3],
 }
@@ -53,13 +50,14 @@ pub fn every(world: &World) -> usize {
     ((1.0 / world.dt()) / FPS).round().max(1.0) as usize
 }
 
-/// Draws every state of `states` (recorded by a world of `model`) and writes the animated GIF
-/// to `path` atomically. Returns the number of frames.
+/// Draws every state of `states` (recorded by a world of `model`) with the episode's own
+/// cameras (`third`, e.g. [`THIRD`] in size, and the square `wrist`, whose colour channels are
+/// used) and writes the animated GIF to `path` atomically. Returns the number of frames.
 pub fn write_gif(
     path: &Path,
     model: &Arc<MjModel>,
-    arm: &ArmHandles,
-    wrist_size: usize,
+    third: &mut Camera,
+    wrist: &mut Camera,
     states: &[Vec<f64>],
     phases: &[Phase],
 ) -> Result<usize> {
@@ -67,10 +65,8 @@ pub fn write_gif(
         return Err(Error::Invalid(format!("{}: the episode recorded no states", path.display())));
     }
     let mut data = MjData::new(model.clone());
-    let mut third = Camera::scene(model, arm, THIRD.0, THIRD.1)?;
-    let mut wrist = Camera::wrist(model, arm, wrist_size)?;
-    let ws = wrist_size * WRIST_SCALE;
-    let (w, h) = (THIRD.0 + ws, THIRD.1.max(ws) + BAR);
+    let ((tw, th), ws) = (third.size(), wrist.size().0 * WRIST_SCALE);
+    let (w, h) = (tw + ws, th.max(ws) + BAR);
     let n = states.len();
     // Frames are drawn when the encoder asks for them, so a long episode never holds them all.
     let frame = |i: usize| -> Result<Vec<u8>> {
@@ -86,10 +82,10 @@ pub fn write_gif(
                 put(x, y, &t.rgb[(y * t.width + x) * 3..]);
             }
         }
-        let top = (THIRD.1.saturating_sub(ws)) / 2;
+        let top = (th.saturating_sub(ws)) / 2;
         for y in 0..ws {
             for x in 0..ws {
-                put(THIRD.0 + x, top + y, &v.rgb[((y / WRIST_SCALE) * v.width + x / WRIST_SCALE) * 3..]);
+                put(tw + x, top + y, &v.rgb[((y / WRIST_SCALE) * v.width + x / WRIST_SCALE) * 3..]);
             }
         }
         // The bar: the episode's phases in their colours up to this frame, light grey after.
