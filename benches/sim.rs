@@ -1,9 +1,10 @@
-//! Simulation benchmarks: the 64×64 wrist render (the harness' settings vs MuJoCo's default
-//! visual settings, as a ratio in the same process), one physics step and one control step of
+//! Simulation benchmarks: the 64×64 wrist render (the harness's culled camera against the same
+//! camera drawing every geom, MuJoCo's default visual settings and MuJoCo's own Python renderer,
+//! as ratios measured back to back in the same run), one physics step and one control step of
 //! the arm scene, and one IK update.
 //!
-//! Run: `cargo bench --bench sim`. The peer: MuJoCo's own Python renderer draws a small scene at
-//! 64×64 at ~2700 fps on these 2 cores with shadows and MSAA off and `LP_NUM_THREADS=0`.
+//! Run: `cargo bench --bench sim`; with `C2F_PEER_PYTHON=/path/to/python` (a Python with
+//! `pip install mujoco==3.17.0`) it times MuJoCo's Python renderer too.
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -31,36 +32,88 @@ fn default_visual_model() -> Arc<mujoco_rs::prelude::MjModel> {
 }
 
 fn fps(cam: &mut Camera, world: &mut World, secs: f64) -> f64 {
+    let mut buf = vec![0u8; cam.image_len()];
+    for _ in 0..20 {
+        cam.render_into(&mut world.data, &mut buf).expect("render");
+    }
     let t = Instant::now();
     let mut n = 0u64;
     while t.elapsed().as_secs_f64() < secs {
-        let _ = cam.render(&mut world.data).expect("render");
+        cam.render_into(&mut world.data, &mut buf).expect("render");
         n += 1;
     }
     n as f64 / t.elapsed().as_secs_f64()
 }
 
+/// MuJoCo's own Python renderer on the same scene and view (`scripts/peer_render.py`), when a
+/// Python with `mujoco` is found (`C2F_PEER_PYTHON`, else `python3`).
+fn python_fps(secs: f64) -> Option<f64> {
+    let python = std::env::var("C2F_PEER_PYTHON").unwrap_or_else(|_| "python3".into());
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/peer_render.py");
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/scenes/arm.xml");
+    let out = std::process::Command::new(python)
+        .args([script, scene, &secs.to_string()])
+        .env("LP_NUM_THREADS", "0")
+        .env("MUJOCO_GL", "egl")
+        .output()
+        .ok()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    text.split_whitespace().rev().nth(1)?.parse().ok()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
 fn bench_render(c: &mut Criterion) {
     let cfg = Config::default();
+    // The view MuJoCo's Python renderer is timed on: the arm at home, the wrist camera.
     let mut world = World::load("arm", &cfg.world()).expect("arm");
-    world.teleport(&vertical(0.6, 0.0, 0.35, 0.0)).expect("pose");
+    world.teleport_joints(&Joints::from(c2f::sim::robot::HOME));
     let mut cam = Camera::wrist(world.model(), &world.arm, 64).expect("EGL");
-    c.bench_function("wrist render 64x64 (harness settings)", |b| {
-        b.iter(|| cam.render(&mut world.data).expect("render"))
+    let mut full = Camera::wrist(world.model(), &world.arm, 64).expect("EGL");
+    full.set_culling(false);
+    let mut img = vec![0u8; cam.image_len()];
+    c.bench_function("wrist render 64x64 (harness: culled)", |b| {
+        b.iter(|| cam.render_into(&mut world.data, &mut img).expect("render"))
     });
-    // Same scene and state with MuJoCo's default visual quality (4096² shadow map, 4× MSAA,
-    // shadow-casting lights): the ratio is what the scene's settings buy.
+    c.bench_function("wrist render 64x64 (every geom drawn)", |b| {
+        b.iter(|| full.render_into(&mut world.data, &mut img).expect("render"))
+    });
+    // Back to back, three rounds: the harness's camera, the same camera drawing every geom (what
+    // MuJoCo's renderers do), MuJoCo's default visual settings, and MuJoCo's Python renderer.
     let dmodel = default_visual_model();
     let mut dworld = World::new(dmodel.clone(), &cfg.world()).expect("world");
-    dworld.teleport(&vertical(0.6, 0.0, 0.35, 0.0)).expect("pose");
+    dworld.teleport_joints(&Joints::from(c2f::sim::robot::HOME));
     let mut dcam = Camera::wrist(&dmodel, &dworld.arm, 64).expect("EGL");
-    let ours = fps(&mut cam, &mut world, 2.0);
-    let theirs = fps(&mut dcam, &mut dworld, 2.0);
+    let (mut ours, mut all, mut defaults, mut python) = (vec![], vec![], vec![], vec![]);
+    for _ in 0..3 {
+        ours.push(fps(&mut cam, &mut world, 2.0));
+        all.push(fps(&mut full, &mut world, 2.0));
+        defaults.push(fps(&mut dcam, &mut dworld, 1.0));
+        python.extend(python_fps(2.0));
+    }
+    let (ours, all, defaults) = (median(ours), median(all), median(defaults));
+    let (culled, drawn) = cam.cull_counts();
     println!(
-        "wrist render 64x64: harness settings {ours:.0} fps, MuJoCo default visual settings {theirs:.0} fps, ratio {:.1}x \
-         (peer: MuJoCo's Python renderer ~2700 fps on a small scene)",
-        ours / theirs
+        "wrist render 64x64, arm at home (median of 3 rounds, back to back):\n  \
+         harness (culling {:.0} % of the geoms): {ours:.0} fps\n  \
+         every geom drawn: {all:.0} fps (culling: {:.2}x)\n  \
+         MuJoCo's default visual settings (shadows, 4x MSAA), every geom: {defaults:.0} fps (harness: {:.1}x)",
+        100.0 * culled as f64 / (culled + drawn).max(1) as f64,
+        ours / all,
+        ours / defaults
     );
+    if python.is_empty() {
+        println!(
+            "  MuJoCo's Python renderer: not measured (no `mujoco` module; `pip install mujoco==3.17.0` and set \
+             C2F_PEER_PYTHON to that python)"
+        );
+    } else {
+        let py = median(python);
+        println!("  MuJoCo's Python renderer (scripts/peer_render.py): {py:.0} fps (harness: {:.2}x)", ours / py);
+    }
     let mut scene_cam = Camera::scene(world.model(), &world.arm, 640, 480).expect("EGL");
     c.bench_function("scene render 640x480", |b| b.iter(|| scene_cam.render(&mut world.data).expect("render")));
 }

@@ -11,47 +11,11 @@ use std::time::Instant;
 
 use c2f::config::Config;
 use c2f::sim::pose::vertical;
+use c2f::sim::render::Gl;
 use c2f::sim::{Camera, World};
-use glutin::api::egl::{device::Device, display::Display};
-use glutin::config::{ConfigSurfaceTypes, ConfigTemplateBuilder};
-use glutin::context::{ContextApi, ContextAttributesBuilder, GlProfile, Version};
-use glutin::prelude::*;
-use glutin::surface::{PbufferSurface, SurfaceAttributesBuilder};
 use mujoco_rs::prelude::*;
 
 const S: usize = 64;
-
-/// An EGL pbuffer context made current in this thread (the way mujoco-rs makes its own).
-fn egl_context(
-) -> (glutin::api::egl::context::PossiblyCurrentContext, glutin::api::egl::surface::Surface<PbufferSurface>) {
-    for device in Device::query_devices().expect("EGL devices") {
-        // SAFETY: a device EGL listed.
-        let Ok(display) = (unsafe { Display::with_device(&device, None) }) else { continue };
-        let template = ConfigTemplateBuilder::new()
-            .with_surface_type(ConfigSurfaceTypes::PBUFFER)
-            .with_alpha_size(0)
-            .with_depth_size(24)
-            .with_stencil_size(8)
-            .build();
-        // SAFETY: a valid display and template.
-        let Some(config) = (unsafe { display.find_configs(template) }).ok().and_then(|mut c| c.next()) else {
-            continue;
-        };
-        let attrs = ContextAttributesBuilder::new()
-            .with_profile(GlProfile::Compatibility)
-            .with_context_api(ContextApi::OpenGl(Some(Version::new(2, 0))))
-            .build(None);
-        // SAFETY: display and config are valid.
-        let Ok(ctx) = (unsafe { display.create_context(&config, &attrs) }) else { continue };
-        let surf_attrs = SurfaceAttributesBuilder::<PbufferSurface>::new()
-            .build(NonZero::new(S as u32).expect("size"), NonZero::new(S as u32).expect("size"));
-        // SAFETY: display and config are valid; the size is non-zero.
-        let Ok(surface) = (unsafe { display.create_pbuffer_surface(&config, &surf_attrs) }) else { continue };
-        let Ok(ctx) = ctx.make_current(&surface) else { continue };
-        return (ctx, surface);
-    }
-    panic!("no EGL device gave a context");
-}
 
 fn main() {
     let k: usize = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(8);
@@ -75,13 +39,16 @@ fn main() {
 
     // One by one, through the harness's camera.
     let mut cam = Camera::wrist(&model, &arm, S).expect("EGL camera");
+    // Like for like: the batched path below draws every geom, so the single one does too (the
+    // harness's camera culls geoms outside the view, which is a separate gain: benches/sim.rs).
+    cam.set_culling(false);
     let mut singles = vec![vec![0u8; S * S * 3]; k];
     for (w, img) in worlds.iter_mut().zip(singles.iter_mut()) {
         cam.render_into(&mut w.data, img).expect("render");
     }
 
     // Batched: one context, one scene updated per view, one viewport each, one readback.
-    let (ctx, surface) = egl_context();
+    let gl = Gl::new(NonZero::new(S as u32).expect("size"), NonZero::new(S as u32).expect("size")).expect("EGL");
     // SAFETY: a GL context is current in this thread.
     let mut con = unsafe { MjrContext::new(&model) };
     con.offscreen();
@@ -92,7 +59,7 @@ fn main() {
     let mut buf = vec![0u8; bw * bh * 3];
     let mut draw = |worlds: &mut [World], buf: &mut [u8]| {
         // The camera above makes its own context current when it renders.
-        ctx.make_current(&surface).expect("make current");
+        gl.make_current().expect("make current");
         for (i, w) in worlds.iter_mut().enumerate() {
             scene.update(&mut w.data, &opt, &MjvPerturb::default(), &mut mcam);
             let (c, r) = (i % cols, i / cols);

@@ -195,3 +195,49 @@ fn bad_config_is_a_clear_error() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("linear_sped") && err.contains("line 2"), "{err}");
 }
+
+/// Culling (src/sim/render.rs) drops geoms wholly outside the view before MuJoCo draws: every
+/// scene, from wrist poses over the approach region and at the bottleneck height, and the
+/// third-person view, must come out the same byte for byte (colour and depth) as drawing
+/// every geom, while culling really drops geoms.
+#[test]
+fn culled_renders_equal_full_renders_in_every_scene() {
+    let cfg = Config::default().world();
+    let (mut culled, mut drawn, mut views) = (0u64, 0u64, 0usize);
+    for name in c2f::sim::scene::list().unwrap() {
+        let mut w = World::load(&name, &cfg).unwrap();
+        let mut cull = Camera::wrist_for(w.model(), &w.arm, 64, Channels::Rgbd).unwrap();
+        let mut full = Camera::wrist_for(w.model(), &w.arm, 64, Channels::Rgbd).unwrap();
+        full.set_culling(false);
+        assert!(cull.culls() && !full.culls(), "{name}: culling should be on for a scene without shadows");
+        let mut third = Camera::scene(w.model(), &w.arm, 160, 120).unwrap();
+        let mut third_full = Camera::scene(w.model(), &w.arm, 160, 120).unwrap();
+        third_full.set_culling(false);
+        let (mut a, mut b) = (vec![0u8; cull.image_len()], vec![0u8; full.image_len()]);
+        for i in 0..12 {
+            // A low-discrepancy walk over x 0.4–0.8, y ±0.2, height 0.06–0.5 m, yaw ±0.8.
+            let u = |k: f64| (i as f64 * k).fract();
+            let pose =
+                vertical(0.4 + 0.4 * u(0.618), -0.2 + 0.4 * u(0.755), 0.06 + 0.44 * u(0.569), -0.8 + 1.6 * u(0.848));
+            if w.teleport(&pose).is_err() {
+                continue;
+            }
+            cull.render_into(&mut w.data, &mut a).unwrap();
+            full.render_into(&mut w.data, &mut b).unwrap();
+            let differ = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+            assert_eq!(differ, 0, "{name}, wrist pose {i}: {differ} bytes differ between culled and full renders");
+            assert_eq!(
+                third.render(&mut w.data).unwrap(),
+                third_full.render(&mut w.data).unwrap(),
+                "{name}, third view {i}"
+            );
+            views += 1;
+        }
+        let (c, d) = cull.cull_counts();
+        culled += c;
+        drawn += d;
+    }
+    assert!(views >= 100, "only {views} poses could be reached");
+    // The arm's links are mostly behind the wrist camera: culling must drop many of them.
+    assert!(culled > drawn, "culling dropped {culled} geoms and drew {drawn}");
+}

@@ -146,8 +146,7 @@ pub fn approach(
     let caps = world.settings().motion.clone();
     let dt = world.dt();
     let h = opt.height;
-    let (w, hgt) = cam.size();
-    let mut img = vec![0u8; w * hgt * cam.channels().count()];
+    let mut img = vec![0u8; cam.image_len()];
     let mut mv = LineMove::new(world.commanded_pose(), world.commanded_pose(), &caps);
     let mut est: Option<Pose2> = None;
     let mut predictions = 0;
@@ -197,8 +196,7 @@ pub fn approach(
 /// move to it. Returns the corrected estimate.
 pub fn correct(world: &mut World, cam: &mut Camera, g: &Predictor, h: f64) -> Result<Pose2> {
     let tcp = world.tcp_pose();
-    let (w, hgt) = cam.size();
-    let mut img = vec![0u8; w * hgt * cam.channels().count()];
+    let mut img = vec![0u8; cam.image_len()];
     cam.render_into(&mut world.data, &mut img)?;
     let local = g.local(&img, tcp.translation.z)?;
     let est = to_robot(&tcp, &local, h);

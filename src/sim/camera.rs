@@ -1,20 +1,21 @@
-//! Offscreen cameras through mujoco-rs' EGL renderer (Mesa's software device is fine): the
+//! Offscreen cameras through EGL ([`super::render`]; Mesa's software device is fine): the
 //! 64×64 wrist camera the networks see (RGB, or RGB-D with MuJoCo's depth buffer as a fourth
 //! channel), and a third-person camera for people.
 //!
 //! Settings are chosen for speed: the scenes turn MuJoCo's shadow map and multisampling off
-//! (`scenes/common/arena.xml`), sites are hidden, and llvmpipe rasterises in the calling thread
+//! (`scenes/common/arena.xml`), sites are hidden, geoms outside the view are not drawn (the
+//! picture is the same pixel for pixel), and llvmpipe rasterises in the calling thread
 //! (`LP_NUM_THREADS=0` unless the user set it), which at 64×64 is faster than its worker pool.
 
 use std::path::Path;
 use std::sync::Once;
 
 use mujoco_rs::prelude::*;
-use mujoco_rs::renderer::MjRenderer;
 use mujoco_rs::wrappers::mj_model::traits::ModelType;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
+use crate::sim::render::{RenderError, Renderer};
 use crate::sim::robot::ArmHandles;
 
 /// Packages that provide EGL on Debian/Ubuntu.
@@ -112,10 +113,21 @@ fn single_thread_rasteriser() {
 
 /// One offscreen camera. Not `Send`: build it in the thread that uses it.
 pub struct Camera {
-    renderer: MjRenderer,
+    renderer: Renderer,
     width: usize,
     height: usize,
     channels: Channels,
+}
+
+fn render_error(e: RenderError) -> Error {
+    match e {
+        RenderError::Egl(m) => Error::Render { message: format!("the EGL renderer failed ({m})"), hint: EGL_HINT.into() },
+        RenderError::OtherModel => Error::Invalid(
+            "a camera was asked to draw the state of another model than the one it was built for (build one camera per scene)"
+                .into(),
+        ),
+        RenderError::ReadBack(m) => Error::Render { message: format!("reading the pixels back failed ({m})"), hint: String::new() },
+    }
 }
 
 impl Camera {
@@ -146,20 +158,9 @@ impl Camera {
                     .into(),
             });
         }
-        let mut renderer = MjRenderer::builder()
-            .width(width as u32)
-            .height(height as u32)
-            .camera(MjvCamera::new_fixed(cam_id))
-            .rgb(true)
-            .depth(channels == Channels::Rgbd)
-            .build(model)
-            .map_err(|e| Error::Render {
-                message: format!("the EGL renderer did not start ({e:?})"),
-                hint: EGL_HINT.into(),
-            })?;
-        let opts = renderer.opts_mut();
-        opts.sitegroup = [0; 6];
-        opts.geomgroup = [1, 1, 1, show_group3 as u8, 0, 0];
+        let groups = [1, 1, 1, show_group3 as u8, 0, 0];
+        let renderer =
+            Renderer::new(model, cam_id, width, height, groups, channels == Channels::Rgbd).map_err(render_error)?;
         Ok(Camera { renderer, width, height, channels })
     }
 
@@ -178,43 +179,52 @@ impl Camera {
         Self::new(model, arm.scene_cam, width, height, true)
     }
 
+    /// Draws every geom, as MuJoCo's own renderer does (`false`), or drops those outside the
+    /// view first (`true`, the default; the picture is the same: [`super::render`]).
+    pub fn set_culling(&mut self, on: bool) {
+        self.renderer.set_culling(on);
+    }
+
+    /// Whether this camera drops geoms outside its view before drawing.
+    pub fn culls(&self) -> bool {
+        self.renderer.culls()
+    }
+
+    /// Geoms dropped by culling and geoms drawn, over this camera's life.
+    pub fn cull_counts(&self) -> (u64, u64) {
+        self.renderer.cull_counts()
+    }
+
     /// Renders the current state into a new RGB image (a depth channel is left out).
     pub fn render<M: ModelType>(&mut self, data: &mut MjData<M>) -> Result<Image> {
-        let rgb = self.draw(data)?.to_vec();
-        Ok(Image { width: self.width, height: self.height, rgb })
+        self.renderer.render(data).map_err(render_error)?;
+        Ok(Image { width: self.width, height: self.height, rgb: self.renderer.rgb().to_vec() })
     }
 
-    fn draw<M: ModelType>(&mut self, data: &mut MjData<M>) -> Result<&[u8]> {
-        let fail =
-            |e: mujoco_rs::renderer::RendererError| Error::Render { message: format!("{e:?}"), hint: EGL_HINT.into() };
-        self.renderer.sync_data(data).map_err(fail)?;
-        self.renderer.render().map_err(fail)?;
-        self.renderer
-            .rgb_flat()
-            .ok_or_else(|| Error::Render { message: "renderer returned no RGB buffer".into(), hint: String::new() })
+    /// Bytes of one image from [`Camera::render_into`]: width · height · [`Camera::channels`].
+    pub fn image_len(&self) -> usize {
+        self.width * self.height * self.channels.count()
     }
 
-    /// Renders the current state into `out`: width·height·[`Camera::channels`] bytes, pixel
-    /// by pixel R, G, B (and the [`depth_byte`]).
+    /// Renders the current state into `out` ([`Camera::image_len`] bytes), pixel by pixel
+    /// R, G, B (and the [`depth_byte`]).
     pub fn render_into<M: ModelType>(&mut self, data: &mut MjData<M>, out: &mut [u8]) -> Result<()> {
-        let c = self.channels.count();
-        let need = self.width * self.height * c;
+        let need = self.image_len();
         if out.len() != need {
             return Err(Error::Invalid(format!("render buffer holds {} bytes, image needs {need}", out.len())));
         }
-        self.draw(data)?;
-        let px = self.renderer.rgb_flat().unwrap_or(&[]);
-        match self.channels {
-            Channels::Rgb => out.copy_from_slice(px),
-            Channels::Rgbd => {
-                let depth = self.renderer.depth_flat().ok_or_else(|| Error::Render {
-                    message: "renderer returned no depth buffer".into(),
-                    hint: String::new(),
-                })?;
+        self.renderer.render(data).map_err(render_error)?;
+        let px = self.renderer.rgb();
+        match (self.channels, self.renderer.depth()) {
+            (Channels::Rgb, _) => out.copy_from_slice(px),
+            (Channels::Rgbd, Some(depth)) => {
                 for ((o, rgb), &d) in out.chunks_exact_mut(4).zip(px.chunks_exact(3)).zip(depth) {
                     o[..3].copy_from_slice(rgb);
                     o[3] = depth_byte(d);
                 }
+            }
+            (Channels::Rgbd, None) => {
+                return Err(Error::Render { message: "renderer returned no depth buffer".into(), hint: String::new() })
             }
         }
         Ok(())

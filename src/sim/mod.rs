@@ -6,6 +6,7 @@ pub mod check;
 pub mod ik;
 pub mod motion;
 pub mod pose;
+pub mod render;
 pub mod robot;
 pub mod scene;
 pub mod settings;
