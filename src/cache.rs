@@ -101,6 +101,10 @@ pub struct Event {
     pub outcome: Outcome,
     /// Seconds spent (waiting, building or reading).
     pub seconds: f64,
+    /// Seconds its build took: this run's for a unit it built, the manifest's for one read back
+    /// (0 for a unit stored before manifests kept it).
+    #[serde(default)]
+    pub build_seconds: f64,
 }
 
 /// The manifest of a unit: its identity, key, inputs and every file's checksum.
@@ -220,14 +224,29 @@ impl Cache {
         (reused, ev.len() - reused)
     }
 
-    fn record(&self, unit: &Unit, outcome: Outcome, t: Instant) {
+    /// Build seconds summed per unit kind over every unit this run used, built or read back:
+    /// what the run would have cost from a cold cache (units built side by side each count).
+    pub fn build_seconds_by_kind(&self) -> Vec<(String, f64)> {
+        let mut by: BTreeMap<String, f64> = BTreeMap::new();
+        for e in self.events() {
+            *by.entry(e.id.kind.clone()).or_default() += e.build_seconds;
+        }
+        by.into_iter().collect()
+    }
+
+    fn record(&self, unit: &Unit, outcome: Outcome, t: Instant, build_seconds: f64) {
         if let Ok(mut e) = self.events.lock() {
-            e.push(Event { id: unit.id.clone(), outcome, seconds: t.elapsed().as_secs_f64() });
+            e.push(Event { id: unit.id.clone(), outcome, seconds: t.elapsed().as_secs_f64(), build_seconds });
         }
     }
 
     /// Reads a unit back if it is present and intact; the error says why not (absent, damaged).
     pub fn load<T: Artefact>(&self, unit: &Unit) -> std::result::Result<T, String> {
+        self.load_with_cost(unit).map(|(v, _)| v)
+    }
+
+    /// [`Cache::load`], with the seconds its build took.
+    fn load_with_cost<T: Artefact>(&self, unit: &Unit) -> std::result::Result<(T, f64), String> {
         let dir = self.dir(unit);
         let bytes = match std::fs::read(dir.join(MANIFEST)) {
             Ok(b) => b,
@@ -244,16 +263,16 @@ impl Cache {
                 return Err(format!("{name} checksum mismatch (corrupted or truncated)"));
             }
         }
-        T::read_files(&dir)
+        T::read_files(&dir).map(|v| (v, m.build_seconds))
     }
 
     /// The unit's artefact: read back when intact, otherwise built by `build` (under the unit's
     /// lock) and stored. A unit another process is building is waited for, then read.
     pub fn get_or_build<T: Artefact>(&self, unit: &Unit, build: impl FnOnce() -> Result<T>) -> Result<T> {
         let t = Instant::now();
-        let mut why = match self.load::<T>(unit) {
-            Ok(v) => {
-                self.record(unit, Outcome::Reused, t);
+        let mut why = match self.load_with_cost::<T>(unit) {
+            Ok((v, cost)) => {
+                self.record(unit, Outcome::Reused, t, cost);
                 return Ok(v);
             }
             Err(why) => why,
@@ -282,9 +301,9 @@ impl Cache {
             lock.lock().map_err(Error::io("locking", &lock_path))?;
         }
         // Another process may have built it while we waited.
-        match self.load::<T>(unit) {
-            Ok(v) => {
-                self.record(unit, Outcome::Reused, t);
+        match self.load_with_cost::<T>(unit) {
+            Ok((v, cost)) => {
+                self.record(unit, Outcome::Reused, t, cost);
                 return Ok(v);
             }
             Err(w) => why = w,
@@ -298,7 +317,7 @@ impl Cache {
         let build_seconds = tb.elapsed().as_secs_f64();
         self.store(unit, &value, build_seconds)?;
         drop(lock);
-        self.record(unit, if damaged { Outcome::Rebuilt(why) } else { Outcome::Built }, t);
+        self.record(unit, if damaged { Outcome::Rebuilt(why) } else { Outcome::Built }, t, build_seconds);
         Ok(value)
     }
 
@@ -362,6 +381,32 @@ mod tests {
 
     fn unit(x: u64) -> Unit {
         Unit::new("things", "scene", "v", serde_json::json!({ "x": x }))
+    }
+
+    #[test]
+    fn a_unit_read_back_brings_its_original_build_time() {
+        let dir = tempfile::tempdir().unwrap();
+        let first = Cache::new(dir.path());
+        let _: Value = first
+            .get_or_build(&unit(7), || {
+                std::thread::sleep(std::time::Duration::from_millis(60));
+                Ok(Value(vec![1.0]))
+            })
+            .unwrap();
+        let built = first.events()[0].build_seconds;
+        assert!(built >= 0.06, "{built}");
+        // A later run reads it back in far less time, yet reports what building it took.
+        let later = Cache::new(dir.path());
+        let _: Value = later.get_or_build(&unit(7), || panic!("must be reused")).unwrap();
+        let _: Value = later.get_or_build(&unit(8), || Ok(Value(vec![2.0]))).unwrap();
+        let ev = later.events();
+        assert_eq!(ev[0].outcome, Outcome::Reused);
+        assert_eq!(ev[0].build_seconds, built);
+        assert!(ev[0].seconds < built);
+        let by = later.build_seconds_by_kind();
+        assert_eq!(by.len(), 1);
+        assert_eq!(by[0].0, "things");
+        assert!((by[0].1 - built - ev[1].build_seconds).abs() < 1e-12);
     }
 
     #[test]
