@@ -13,8 +13,20 @@
 //! breaks that with shadows (an unseen geom casts one) and reflections (an unseen geom is
 //! mirrored into view); a camera on a model with either, with a stereo or orthographic camera,
 //! or with a scene transform, draws every geom.
+//!
+//! All GL work in the process (making a context, drawing and reading back, freeing it) holds
+//! one lock, [`GL_LOCK`]. Mesa 22.3's llvmpipe (Debian 12's) crashed now and then when two
+//! threads rendered at once: segfaults in `swrast_dri.so`, each in the loop of
+//! `lp_scene_is_resource_referenced` that walks a scene's resource list (one in a 45-minute
+//! parallel evaluation, two in tests under load, and one reproduced by `examples/gl_stress.rs`
+//! after about 6 minutes of two rendering threads; with the lock, 600,000 renders ran clean).
+//! Building the scene (`mjv_updateScene`) and culling need no GL and stay outside the lock. The
+//! price: two threads that do nothing but render draw about as fast as one (collecting a
+//! dataset, mostly rendering, takes up to 1.7× as long); training and physics are untouched.
 
+use std::mem::ManuallyDrop;
 use std::num::NonZero;
+use std::sync::{Mutex, MutexGuard};
 
 use glutin::api::egl::context::PossiblyCurrentContext;
 use glutin::api::egl::device::Device;
@@ -37,6 +49,14 @@ const EXTRA_GEOMS: usize = 100;
 const CULL_SLACK: f64 = 0.01;
 /// See [`CULL_SLACK`] (metres).
 const CULL_MARGIN_M: f64 = 0.002;
+
+/// Held by every GL call this module makes (see the module's documentation).
+pub static GL_LOCK: Mutex<()> = Mutex::new(());
+
+/// [`GL_LOCK`], also after a thread panicked while holding it (the lock guards no data).
+pub fn gl_lock() -> MutexGuard<'static, ()> {
+    GL_LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 /// Why rendering failed (the caller turns it into its own error).
 #[derive(Debug)]
@@ -106,10 +126,10 @@ impl Gl {
 /// One offscreen camera: RGB (and optionally depth in metres) of `width`×`height`, top row first.
 /// Not `Send`: build it in the thread that uses it.
 pub struct Renderer {
-    // Dropped before `gl`, with `gl` made current first (see `Drop`).
-    context: MjrContext,
+    // Freed in `Drop`, under the GL lock with `gl` current, `context` first.
+    context: ManuallyDrop<MjrContext>,
+    gl: ManuallyDrop<Gl>,
     scene: MjvScene,
-    gl: Gl,
     option: MjvOption,
     camera: MjvCamera,
     width: usize,
@@ -136,10 +156,14 @@ impl Renderer {
         depth: bool,
     ) -> Result<Renderer, RenderError> {
         let nz = |v: usize| NonZero::new(v as u32).ok_or_else(|| RenderError::Egl("zero-sized image".into()));
-        let gl = Gl::new(nz(width)?, nz(height)?)?;
-        // SAFETY: `gl` made its context current in this thread.
-        let mut context = unsafe { MjrContext::new(model) };
-        context.offscreen();
+        let (gl, context) = {
+            let _gl = gl_lock();
+            let gl = Gl::new(nz(width)?, nz(height)?)?;
+            // SAFETY: `gl` made its context current in this thread.
+            let mut context = unsafe { MjrContext::new(model) };
+            context.offscreen();
+            (ManuallyDrop::new(gl), ManuallyDrop::new(context))
+        };
         let scene = MjvScene::new(model, model.ffi().ngeom as usize + EXTRA_GEOMS);
         let option = MjvOption { sitegroup: [0; 6], geomgroup, ..Default::default() };
         // The depth buffer's clip planes in metres, as mujoco-rs computes them.
@@ -186,7 +210,6 @@ impl Renderer {
         if !self.scene.is_compatible_with_model(data.model()) {
             return Err(RenderError::OtherModel);
         }
-        self.gl.make_current()?;
         self.scene.update(data, &self.option, &MjvPerturb::default(), &mut self.camera);
         if self.cull {
             if let Some(rbound) = &self.rbound {
@@ -198,10 +221,14 @@ impl Renderer {
         }
         self.drawn += self.scene.ngeom() as u64;
         let vp = MjrRectangle::new(0, 0, self.width as i32, self.height as i32);
-        self.scene.render(&vp, &self.context);
-        self.context
-            .read_pixels(Some(&mut self.rgb), self.depth.as_deref_mut(), &vp)
-            .map_err(|e| RenderError::ReadBack(format!("{e:?}")))?;
+        {
+            let _gl = gl_lock();
+            self.gl.make_current()?;
+            self.scene.render(&vp, &self.context);
+            self.context
+                .read_pixels(Some(&mut self.rgb), self.depth.as_deref_mut(), &vp)
+                .map_err(|e| RenderError::ReadBack(format!("{e:?}")))?;
+        }
         // OpenGL reads bottom-up.
         flip_rows(&mut self.rgb, self.height, self.width * 3);
         if let Some(depth) = self.depth.as_deref_mut() {
@@ -227,8 +254,15 @@ impl Renderer {
 
 impl Drop for Renderer {
     fn drop(&mut self) {
-        // MuJoCo frees the context's GL objects, which needs this context current.
+        let _gl = gl_lock();
+        // MuJoCo frees the context's GL objects, which needs this context current; then the
+        // EGL context and surface go.
         let _ = self.gl.make_current();
+        // SAFETY: dropped once, here; neither field is used afterwards.
+        unsafe {
+            ManuallyDrop::drop(&mut self.context);
+            ManuallyDrop::drop(&mut self.gl);
+        }
     }
 }
 
