@@ -415,7 +415,7 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
         println!(" {:>6.1}", m.average);
     }
     summary(&r.provenance, &r.findings);
-    println!("wrote {}/imitation.{{md,csv,tex,json,png}}", a.out.display());
+    println!("wrote {}/{stem}.{{md,csv,tex,json,png}}", a.out.display());
     Ok(())
 }
 

@@ -487,6 +487,8 @@ fn document(r: &ImitationReport) -> Result<Document> {
 pub fn write(r: &ImitationReport, out: &Path, stem: &str) -> Result<()> {
     let mut doc = document(r)?;
     doc.stem = stem.to_string();
+    // The figure beside this file, not the default run's (a thorough run writes both stems).
+    doc.after_table = format!("\n![success per task and method]({stem}.png)\n");
     doc.write(out)?;
     let sim: Vec<(String, BTreeMap<String, f64>, f64)> =
         r.methods.iter().map(|m| (m.name.clone(), m.success_pct.clone(), m.average)).collect();
