@@ -8,5 +8,8 @@ cargo run --release -- tasks-report
 cargo run --release -- bench reaching
 cargo run --release -- bench imitation
 cargo run --release -- bench ablation   # about an hour on 2 cores
+# The thorough runs (3 training seeds; hours on 2 cores; every unit is cached, so they resume).
+cargo run --release -- bench imitation --thorough --seeds 3
+cargo run --release -- bench reaching --thorough --seeds 3
 # The README's videos (a knife episode per method); its table goes elsewhere, not over Table II.
 cargo run --release -- bench imitation --tasks knife --poses 1 --record results/videos --out "${TMPDIR:-/tmp}/c2f-knife-videos"
