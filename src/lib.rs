@@ -25,6 +25,7 @@ pub mod estimate;
 pub mod files;
 pub mod hash;
 pub mod learn;
+pub mod par;
 pub mod paths;
 pub mod report;
 pub mod sim;

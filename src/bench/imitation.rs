@@ -315,69 +315,67 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
             let t = Instant::now();
             let done = AtomicUsize::new(0);
             let total = jobs.len();
-            let results: Vec<Result<Episode>> = jobs
-                .par_iter()
-                .map_init(
-                    || None::<(TaskEnv, Camera, Option<Camera>)>,
-                    |state, &(p, m)| {
-                        let o = &objects[p];
-                        let unit = episode_unit(
-                            code,
-                            "imitation",
-                            setup,
-                            cfg,
-                            m.slug(),
-                            s,
-                            p,
-                            &[&nets.keys[0], &nets.keys[1]],
-                            serde_json::json!({ "object": [o.x, o.y, o.yaw], "mc_samples": MC_SAMPLES }),
-                        );
-                        let run = EpisodeRun { cfg, setup, nets: &nets, object: o, pose: p, method: m, seed: s };
-                        let mut rollout = || -> Result<Episode> {
-                            if state.is_none() {
-                                let env = setup.env(&cfg.world())?;
-                                let cam = Camera::wrist_for(
+            let results: Vec<Result<Episode>> = crate::par::map_with_worker(
+                &jobs,
+                || None::<(TaskEnv, Camera, Option<Camera>)>,
+                |state, _, &(p, m)| {
+                    let o = &objects[p];
+                    let unit = episode_unit(
+                        code,
+                        "imitation",
+                        setup,
+                        cfg,
+                        m.slug(),
+                        s,
+                        p,
+                        &[&nets.keys[0], &nets.keys[1]],
+                        serde_json::json!({ "object": [o.x, o.y, o.yaw], "mc_samples": MC_SAMPLES }),
+                    );
+                    let run = EpisodeRun { cfg, setup, nets: &nets, object: o, pose: p, method: m, seed: s };
+                    let mut rollout = || -> Result<Episode> {
+                        if state.is_none() {
+                            let env = setup.env(&cfg.world())?;
+                            let cam = Camera::wrist_for(
+                                env.world.model(),
+                                &env.world.arm,
+                                cfg.camera.wrist_size,
+                                cfg.train.net.input,
+                            )?;
+                            let third = match opts.record {
+                                Some(_) => Some(Camera::scene(
                                     env.world.model(),
                                     &env.world.arm,
-                                    cfg.camera.wrist_size,
-                                    cfg.train.net.input,
-                                )?;
-                                let third = match opts.record {
-                                    Some(_) => Some(Camera::scene(
-                                        env.world.model(),
-                                        &env.world.arm,
-                                        video::THIRD.0,
-                                        video::THIRD.1,
-                                    )?),
-                                    None => None,
-                                };
-                                *state = Some((env, cam, third));
-                            }
-                            let Some((env, cam, third)) = state.as_mut() else { unreachable!() };
-                            run_one(&run, opts.record.as_deref(), env, cam, third.as_mut())
-                        };
-                        let mut ran = false;
-                        let ep = cache.get_or_build(&unit, || {
-                            ran = true;
-                            rollout().map(Stored)
-                        })?;
-                        // --record draws resumed episodes too: replayed (deterministically) to draw them.
-                        if opts.record.is_some() && !ran {
-                            let again = rollout()?;
-                            if again != ep.0 {
-                                return Err(Error::Invalid(format!(
-                                    "{}: replaying the cached episode to draw it gave another result; the cache \
-                                     ({}) was made by other code or inputs: remove it and rerun",
-                                    unit.id,
-                                    cache.dir(&unit).display()
-                                )));
-                            }
+                                    video::THIRD.0,
+                                    video::THIRD.1,
+                                )?),
+                                None => None,
+                            };
+                            *state = Some((env, cam, third));
                         }
-                        (hooks.episode)(done.fetch_add(1, Ordering::Relaxed) + 1, total);
-                        Ok(ep.0)
-                    },
-                )
-                .collect();
+                        let Some((env, cam, third)) = state.as_mut() else { unreachable!() };
+                        run_one(&run, opts.record.as_deref(), env, cam, third.as_mut())
+                    };
+                    let mut ran = false;
+                    let ep = cache.get_or_build(&unit, || {
+                        ran = true;
+                        rollout().map(Stored)
+                    })?;
+                    // --record draws resumed episodes too: replayed (deterministically) to draw them.
+                    if opts.record.is_some() && !ran {
+                        let again = rollout()?;
+                        if again != ep.0 {
+                            return Err(Error::Invalid(format!(
+                                "{}: replaying the cached episode to draw it gave another result; the cache \
+                                     ({}) was made by other code or inputs: remove it and rerun",
+                                unit.id,
+                                cache.dir(&unit).display()
+                            )));
+                        }
+                    }
+                    (hooks.episode)(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                    Ok(ep.0)
+                },
+            );
             t_eval += t.elapsed().as_secs_f64();
             for r in results {
                 episodes.push(r?);

@@ -15,7 +15,6 @@ use std::time::Instant;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::bench::approach::{approach, ApproachOptions, Predictor};
@@ -244,38 +243,35 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
             let t = Instant::now();
             let total = jobs.len();
             let done = AtomicUsize::new(0);
-            let results: Vec<Result<Episode>> = jobs
-                .par_iter()
-                .map_init(
-                    || None::<(World, Camera)>,
-                    |state, &(p, m)| {
-                        let unit = episode_unit(
-                            code,
-                            "reaching",
-                            setup,
-                            cfg,
-                            &m.slug(),
-                            s,
-                            p,
-                            &[&fu],
-                            serde_json::json!({ "object": poses[p], "mc_samples": opts.mc_samples }),
-                        );
-                        let ep = cache.get_or_build(&unit, || {
-                            if state.is_none() {
-                                let w = setup.new_world(&cfg.world())?;
-                                let c =
-                                    Camera::wrist_for(w.model(), &w.arm, cfg.camera.wrist_size, cfg.train.net.input)?;
-                                *state = Some((w, c));
-                            }
-                            let Some((world, cam)) = state.as_mut() else { unreachable!() };
-                            let job = Job { setup, b_obj, trained: &tr, pose: &poses[p], index: p, method: m, seed: s };
-                            run_episode(cfg, &job, opts.mc_samples, world, cam).map(Stored)
-                        })?;
-                        (hooks.episode)(done.fetch_add(1, Ordering::Relaxed) + 1, total);
-                        Ok(ep.0)
-                    },
-                )
-                .collect();
+            let results: Vec<Result<Episode>> = crate::par::map_with_worker(
+                &jobs,
+                || None::<(World, Camera)>,
+                |state, _, &(p, m)| {
+                    let unit = episode_unit(
+                        code,
+                        "reaching",
+                        setup,
+                        cfg,
+                        &m.slug(),
+                        s,
+                        p,
+                        &[&fu],
+                        serde_json::json!({ "object": poses[p], "mc_samples": opts.mc_samples }),
+                    );
+                    let ep = cache.get_or_build(&unit, || {
+                        if state.is_none() {
+                            let w = setup.new_world(&cfg.world())?;
+                            let c = Camera::wrist_for(w.model(), &w.arm, cfg.camera.wrist_size, cfg.train.net.input)?;
+                            *state = Some((w, c));
+                        }
+                        let Some((world, cam)) = state.as_mut() else { unreachable!() };
+                        let job = Job { setup, b_obj, trained: &tr, pose: &poses[p], index: p, method: m, seed: s };
+                        run_episode(cfg, &job, opts.mc_samples, world, cam).map(Stored)
+                    })?;
+                    (hooks.episode)(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+                    Ok(ep.0)
+                },
+            );
             t_eval += t.elapsed().as_secs_f64();
             for r in results {
                 episodes.push(r?);

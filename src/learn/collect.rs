@@ -22,7 +22,6 @@ use std::time::Instant;
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::error::{Error, Result};
@@ -263,28 +262,27 @@ pub fn collect_at_h(setup: &dyn Setup, cfg: &CollectSettings, n: usize, seed: u6
     let b = setup.bottleneck();
     let bv = b.translation.vector;
     let by = yaw_of(&b.rotation);
-    let results: Vec<Result<(Sample, Vec<u8>)>> = (0..n)
-        .into_par_iter()
-        .map_init(
-            || worker(setup, cfg),
-            |state, i| {
-                let (s, c) = worker_of(state, setup)?;
-                let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (0xA7 << 56) ^ (i as u64).wrapping_mul(0x9E37_79B9));
-                let pose = vertical(
-                    bv.x + uniform(&mut rng, AT_H_POS),
-                    bv.y + uniform(&mut rng, AT_H_POS),
-                    bv.z,
-                    by + uniform(&mut rng, AT_H_YAW),
-                );
-                s.reset_at(&pose)?;
-                let w = s.world();
-                w.settle();
-                let mut img = vec![0u8; cfg.image_bytes()];
-                c.render_into(&mut w.data, &mut img)?;
-                Ok((label(&w.tcp_pose(), &b, i), img))
-            },
-        )
-        .collect();
+    let idx: Vec<usize> = (0..n).collect();
+    let results: Vec<Result<(Sample, Vec<u8>)>> = crate::par::map_with_worker(
+        &idx,
+        || worker(setup, cfg),
+        |state, _, &i| {
+            let (s, c) = worker_of(state, setup)?;
+            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (0xA7 << 56) ^ (i as u64).wrapping_mul(0x9E37_79B9));
+            let pose = vertical(
+                bv.x + uniform(&mut rng, AT_H_POS),
+                bv.y + uniform(&mut rng, AT_H_POS),
+                bv.z,
+                by + uniform(&mut rng, AT_H_YAW),
+            );
+            s.reset_at(&pose)?;
+            let w = s.world();
+            w.settle();
+            let mut img = vec![0u8; cfg.image_bytes()];
+            c.render_into(&mut w.data, &mut img)?;
+            Ok((label(&w.tcp_pose(), &b, i), img))
+        },
+    );
     let (mut images, mut samples) = (Vec::with_capacity(n * cfg.image_bytes()), Vec::with_capacity(n));
     for r in results {
         let (s, img) = r?;
@@ -313,18 +311,17 @@ pub fn collect(
     let t0 = Instant::now();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let size = cfg.wrist_size;
-    let results: Vec<Result<Trajectory>> = (0..trajectories)
-        .into_par_iter()
-        .map_init(
-            || worker(setup, cfg),
-            |state, i| {
-                let (s, c) = worker_of(state, setup)?;
-                let r = run_trajectory(setup, s.as_mut(), c, cfg, kind, seed, i);
-                progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
-                r
-            },
-        )
-        .collect();
+    let idx: Vec<usize> = (0..trajectories).collect();
+    let results: Vec<Result<Trajectory>> = crate::par::map_with_worker(
+        &idx,
+        || worker(setup, cfg),
+        |state, _, &i| {
+            let (s, c) = worker_of(state, setup)?;
+            let r = run_trajectory(setup, s.as_mut(), c, cfg, kind, seed, i);
+            progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);
+            r
+        },
+    );
     let mut images = Vec::new();
     let mut samples = Vec::new();
     for r in results {
