@@ -7,31 +7,29 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 
-/// `f(worker, index, item)` for every item, in parallel; the results in item order. `make`
+/// `f(worker, i)` for every item `i` in `0..n`, in parallel; the results in item order. `make`
 /// runs at most once per thread, and only in threads that get an item.
-pub fn map_with_worker<I, W, R>(
-    items: &[I],
+pub fn map_with_worker<W, R: Send>(
+    n: usize,
     make: impl Fn() -> W + Sync,
-    f: impl Fn(&mut W, usize, &I) -> R + Sync,
-) -> Vec<R>
-where
-    I: Sync,
-    R: Send,
-{
+    f: impl Fn(&mut W, usize) -> R + Sync,
+) -> Vec<R> {
     let next = AtomicUsize::new(0);
-    let done: Mutex<Vec<(usize, R)>> = Mutex::new(Vec::with_capacity(items.len()));
+    let done: Mutex<Vec<(usize, R)>> = Mutex::new(Vec::with_capacity(n));
     let run = || {
         let mut worker: Option<W> = None;
         let mut mine = Vec::new();
         loop {
             let i = next.fetch_add(1, Ordering::Relaxed);
-            let Some(item) = items.get(i) else { break };
+            if i >= n {
+                break;
+            }
             let w = worker.get_or_insert_with(&make);
-            mine.push((i, f(w, i, item)));
+            mine.push((i, f(w, i)));
         }
         done.lock().unwrap_or_else(|e| e.into_inner()).extend(mine);
     };
-    if items.len() <= 1 || rayon::current_num_threads() <= 1 {
+    if n <= 1 || rayon::current_num_threads() <= 1 {
         run();
     } else {
         rayon::broadcast(|_| run());
@@ -50,12 +48,13 @@ mod tests {
         let made = AtomicUsize::new(0);
         let items: Vec<u64> = (0..500).collect();
         let out = map_with_worker(
-            &items,
+            items.len(),
             || {
                 made.fetch_add(1, Ordering::Relaxed);
                 0u64
             },
-            |count, i, &x| {
+            |count, i| {
+                let x = items[i];
                 *count += 1;
                 // Uneven work, so threads take different numbers of items.
                 let spin = (x % 7) * 1000;
@@ -70,6 +69,6 @@ mod tests {
         assert_eq!(out, items.iter().map(|&x| (x as usize, x * x)).collect::<Vec<_>>());
         let m = made.load(Ordering::Relaxed);
         assert!(m >= 1 && m <= rayon::current_num_threads(), "{m} workers made");
-        assert!(map_with_worker(&[] as &[u8], || (), |_, _, _| 0).is_empty());
+        assert!(map_with_worker(0, || (), |_, _| 0).is_empty());
     }
 }

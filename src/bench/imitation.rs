@@ -316,9 +316,10 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
             let done = AtomicUsize::new(0);
             let total = jobs.len();
             let results: Vec<Result<Episode>> = crate::par::map_with_worker(
-                &jobs,
+                jobs.len(),
                 || None::<(TaskEnv, Camera, Option<Camera>)>,
-                |state, _, &(p, m)| {
+                |state, i| {
+                    let (p, m) = jobs[i];
                     let o = &objects[p];
                     let unit = episode_unit(
                         code,

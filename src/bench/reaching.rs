@@ -244,9 +244,10 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
             let total = jobs.len();
             let done = AtomicUsize::new(0);
             let results: Vec<Result<Episode>> = crate::par::map_with_worker(
-                &jobs,
+                jobs.len(),
                 || None::<(World, Camera)>,
-                |state, _, &(p, m)| {
+                |state, i| {
+                    let (p, m) = jobs[i];
                     let unit = episode_unit(
                         code,
                         "reaching",

@@ -262,11 +262,10 @@ pub fn collect_at_h(setup: &dyn Setup, cfg: &CollectSettings, n: usize, seed: u6
     let b = setup.bottleneck();
     let bv = b.translation.vector;
     let by = yaw_of(&b.rotation);
-    let idx: Vec<usize> = (0..n).collect();
     let results: Vec<Result<(Sample, Vec<u8>)>> = crate::par::map_with_worker(
-        &idx,
+        n,
         || worker(setup, cfg),
-        |state, _, &i| {
+        |state, i| {
             let (s, c) = worker_of(state, setup)?;
             let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (0xA7 << 56) ^ (i as u64).wrapping_mul(0x9E37_79B9));
             let pose = vertical(
@@ -311,11 +310,10 @@ pub fn collect(
     let t0 = Instant::now();
     let done = std::sync::atomic::AtomicUsize::new(0);
     let size = cfg.wrist_size;
-    let idx: Vec<usize> = (0..trajectories).collect();
     let results: Vec<Result<Trajectory>> = crate::par::map_with_worker(
-        &idx,
+        trajectories,
         || worker(setup, cfg),
-        |state, _, &i| {
+        |state, i| {
             let (s, c) = worker_of(state, setup)?;
             let r = run_trajectory(setup, s.as_mut(), c, cfg, kind, seed, i);
             progress(done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1);

@@ -114,8 +114,6 @@ fn single_thread_rasteriser() {
 /// One offscreen camera. Not `Send`: build it in the thread that uses it.
 pub struct Camera {
     renderer: Renderer,
-    width: usize,
-    height: usize,
     channels: Channels,
 }
 
@@ -161,7 +159,7 @@ impl Camera {
         let groups = [1, 1, 1, show_group3 as u8, 0, 0];
         let renderer =
             Renderer::new(model, cam_id, width, height, groups, channels == Channels::Rgbd).map_err(render_error)?;
-        Ok(Camera { renderer, width, height, channels })
+        Ok(Camera { renderer, channels })
     }
 
     /// The wrist camera at `size`×`size`, RGB.
@@ -198,12 +196,14 @@ impl Camera {
     /// Renders the current state into a new RGB image (a depth channel is left out).
     pub fn render<M: ModelType>(&mut self, data: &mut MjData<M>) -> Result<Image> {
         self.renderer.render(data).map_err(render_error)?;
-        Ok(Image { width: self.width, height: self.height, rgb: self.renderer.rgb().to_vec() })
+        let (width, height) = self.size();
+        Ok(Image { width, height, rgb: self.renderer.rgb().to_vec() })
     }
 
     /// Bytes of one image from [`Camera::render_into`]: width · height · [`Camera::channels`].
     pub fn image_len(&self) -> usize {
-        self.width * self.height * self.channels.count()
+        let (w, h) = self.size();
+        w * h * self.channels.count()
     }
 
     /// Renders the current state into `out` ([`Camera::image_len`] bytes), pixel by pixel
@@ -237,6 +237,6 @@ impl Camera {
 
     /// Image size (width, height).
     pub fn size(&self) -> (usize, usize) {
-        (self.width, self.height)
+        self.renderer.size()
     }
 }

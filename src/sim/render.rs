@@ -38,6 +38,7 @@ use glutin::prelude::*;
 use glutin::surface::{PbufferSurface, SurfaceAttributesBuilder};
 use mujoco_rs::mujoco_c::{mjtObj, mjvGLCamera};
 use mujoco_rs::prelude::*;
+use mujoco_rs::vis_common::flip_image_vertically;
 use mujoco_rs::wrappers::mj_model::traits::ModelType;
 
 /// Headroom for MuJoCo's decorative geoms on top of the model's own (mujoco-rs uses the same).
@@ -230,15 +231,20 @@ impl Renderer {
                 .map_err(|e| RenderError::ReadBack(format!("{e:?}")))?;
         }
         // OpenGL reads bottom-up.
-        flip_rows(&mut self.rgb, self.height, self.width * 3);
+        flip_image_vertically(&mut self.rgb, self.height, self.width * 3);
         if let Some(depth) = self.depth.as_deref_mut() {
-            flip_rows(depth, self.height, self.width);
+            flip_image_vertically(depth, self.height, self.width);
             let (near, far) = (self.near, self.far);
             for v in depth {
                 *v = near / (1.0 - *v * (1.0 - near / far));
             }
         }
         Ok(())
+    }
+
+    /// Image size (width, height).
+    pub fn size(&self) -> (usize, usize) {
+        (self.width, self.height)
     }
 
     /// The last render's RGB bytes.
@@ -272,13 +278,6 @@ fn exact_culling(model: &MjModel) -> bool {
     let shadows = model.vis().quality.shadowsize > 0 && model.light_castshadow().iter().any(|&c| c);
     let mirrors = model.mat_reflectance().iter().any(|&r| r > 0.0);
     !shadows && !mirrors
-}
-
-fn flip_rows<T>(buf: &mut [T], height: usize, row: usize) {
-    for i in 0..height / 2 {
-        let (top, bottom) = buf.split_at_mut((height - 1 - i) * row);
-        top[i * row..(i + 1) * row].swap_with_slice(&mut bottom[..row]);
-    }
 }
 
 /// The view volume of MuJoCo's OpenGL camera, as `mjr_render` sets it up for a viewport of
