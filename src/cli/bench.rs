@@ -238,7 +238,7 @@ pub fn ablation(mut cfg: Config, a: &AblationArgs) -> anyhow::Result<()> {
     )];
     let prov = provenance(started, &stages, t0, &cache);
     let r = crate::report::ablation::report(&runs, &objects, opts.poses, &seeds.0, prov);
-    crate::report::ablation::write(&r, &a.out)?;
+    crate::report::ablation::write(&r, &a.out, "ablations")?;
     for f in &r.factors {
         println!("{}:", f.name);
         for l in &f.levels {

@@ -101,6 +101,16 @@ pub enum Command {
     /// there; nothing is trained or rerun). Takes the same options as the bench, minus --shard.
     #[command(subcommand)]
     Merge(BenchCommand),
+    /// Write a finished run's files (.md, .csv, .tex, .png, .json) again from its .json, with this
+    /// commit's layout: nothing is simulated or trained; the header says both commits.
+    Report {
+        /// A result's JSON (e.g. results/imitation.json).
+        #[arg(value_name = "RESULT.json")]
+        json: PathBuf,
+        /// Output directory (default: the JSON's own; the files keep its stem).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
     /// Collect the self-supervised datasets D (for f) and E (for g) of a scene (cached).
     Collect {
         /// Scene name: a reaching object (see `c2f list`).
@@ -234,6 +244,18 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             anyhow::bail!(
                 "an ablation runs in one process (no --shard), so there is nothing to merge; run `c2f bench ablation`"
             )
+        }
+        Command::Report { json, out } => {
+            let out = out.unwrap_or_else(|| json.parent().map(PathBuf::from).unwrap_or_default());
+            let args: Vec<String> = std::env::args().skip(1).collect();
+            let rendered = crate::report::Rendered {
+                command: format!("c2f {}", args.join(" ")),
+                git_commit: crate::report::git_commit(),
+                date: crate::report::utc_now(),
+            };
+            let (kind, stem) = crate::report::rerender(&json, &out, rendered)?;
+            eprintln!("rendered {kind:?} result {} → {}/{stem}.*", json.display(), out.display());
+            Ok(())
         }
         Command::Collect { scene, kind, common } => {
             let mut cfg = cfg;

@@ -224,7 +224,7 @@ pub fn report(
     AblationReport { provenance, objects: objects.to_vec(), poses, seeds: seeds.to_vec(), factors, findings }
 }
 
-fn markdown(r: &AblationReport) -> String {
+fn markdown(r: &AblationReport, stem: &str) -> String {
     let mut s = r.provenance.markdown();
     s.push_str(&format!(
         "\n# Ablations: what f's accuracy depends on\n\n{} reaching objects ({}) × {} test poses × {} training seed(s) ({}) per level; \
@@ -249,7 +249,7 @@ fn markdown(r: &AblationReport) -> String {
                 s.push_str(&format!("  - {}\n", comparison_text(c)));
             }
         }
-        s.push_str("\n![data efficiency](ablations.png)\n\n");
+        s.push_str(&format!("\n![data efficiency]({stem}.png)\n\n"));
     }
     for f in &r.factors {
         s.push_str(&format!("## {} — {}\n\n", f.name, f.what));
@@ -331,14 +331,14 @@ fn csv(r: &AblationReport) -> String {
     s
 }
 
-/// Writes ablations.{md,csv,json} and, when D's size ran, the data-efficiency curve
-/// ablations.png into `out` (atomically).
-pub fn write(r: &AblationReport, out: &Path) -> Result<()> {
+/// Writes STEM.{md,csv,json} and, when D's size ran, the data-efficiency curve STEM.png into
+/// `out` (atomically; `stem`: ablations, unless `c2f report` renders a file of another name).
+pub fn write(r: &AblationReport, out: &Path, stem: &str) -> Result<()> {
     use crate::files::write_atomic;
-    write_atomic(&out.join("ablations.md"), markdown(r).as_bytes())?;
-    write_atomic(&out.join("ablations.csv"), csv(r).as_bytes())?;
+    write_atomic(&out.join(format!("{stem}.md")), markdown(r, stem).as_bytes())?;
+    write_atomic(&out.join(format!("{stem}.csv")), csv(r).as_bytes())?;
     let json = serde_json::to_vec_pretty(r).map_err(|e| crate::error::Error::Invalid(e.to_string()))?;
-    write_atomic(&out.join("ablations.json"), &json)?;
+    write_atomic(&out.join(format!("{stem}.json")), &json)?;
     if let Some(d) = r.factors.iter().find(|f| f.name == "d-size") {
         let series: Vec<crate::report::figure::Series> = METHODS
             .iter()
@@ -364,7 +364,7 @@ pub fn write(r: &AblationReport, out: &Path) -> Result<()> {
             "trajectories in D",
             "mean position error, mm",
             &series,
-            &out.join("ablations.png"),
+            &out.join(format!("{stem}.png")),
         )?;
     }
     Ok(())
