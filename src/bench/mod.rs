@@ -17,8 +17,8 @@ pub struct Hooks<'a> {
     pub stage: &'a (dyn Fn(&str) + Sync),
     /// Episodes done of the current batch: (done, total).
     pub episode: &'a (dyn Fn(usize, usize) + Sync),
-    /// Trajectories collected of the current dataset.
-    pub collect: &'a (dyn Fn(usize) + Sync),
+    /// Trajectories collected of the current dataset: (done, total).
+    pub collect: &'a (dyn Fn(usize, usize) + Sync),
     /// Training progress: (epoch, max epochs, train loss, validation loss).
     pub epoch: &'a (dyn Fn(usize, usize, f64, f64) + Sync),
 }
@@ -26,6 +26,6 @@ pub struct Hooks<'a> {
 impl Hooks<'static> {
     /// Hooks that report nothing.
     pub fn silent() -> Hooks<'static> {
-        Hooks { stage: &|_| {}, episode: &|_, _| {}, collect: &|_| {}, epoch: &|_, _, _, _| {} }
+        Hooks { stage: &|_| {}, episode: &|_, _| {}, collect: &|_, _| {}, epoch: &|_, _, _, _| {} }
     }
 }

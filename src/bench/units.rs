@@ -215,6 +215,14 @@ pub fn kind_of(role: &str) -> Result<Kind> {
     }
 }
 
+/// The trajectories `cfg` collects into a dataset of `kind`.
+pub fn trajectories(cfg: &Config, kind: Kind) -> usize {
+    match kind {
+        Kind::D => cfg.collect.trajectories_d,
+        Kind::E => cfg.collect.trajectories_e,
+    }
+}
+
 /// The dataset `kind` of `setup` for seed `seed`, from the cache or collected.
 pub fn dataset(
     cache: &Cache,
@@ -226,13 +234,9 @@ pub fn dataset(
     progress: crate::learn::collect::Progress,
 ) -> Result<Dataset> {
     let unit = dataset_unit(code, setup, cfg, kind, seed);
-    let trajectories = match kind {
-        Kind::D => cfg.collect.trajectories_d,
-        Kind::E => cfg.collect.trajectories_e,
-    };
     cache.get_or_build(&unit, || {
-        let mut ds =
-            crate::learn::collect::collect(setup, &cfg.collect_settings(), kind, trajectories, seed, progress)?;
+        let n = trajectories(cfg, kind);
+        let mut ds = crate::learn::collect::collect(setup, &cfg.collect_settings(), kind, n, seed, progress)?;
         ds.meta.key = unit.key.clone();
         ds.meta.inputs = unit.inputs.clone();
         Ok(ds)
@@ -262,7 +266,8 @@ pub fn network(
     let mut t_data = 0.0;
     let trained = cache.get_or_build(&nu, || {
         (hooks.stage)(&format!("{name}: dataset {} (seed {seed})", kind.name()));
-        let ds = dataset(cache, code, setup, cfg, kind, seed, hooks.collect)?;
+        let total = trajectories(cfg, kind);
+        let ds = dataset(cache, code, setup, cfg, kind, seed, &|k| (hooks.collect)(k, total))?;
         t_data = t0.elapsed().as_secs_f64();
         (hooks.stage)(&format!("{name}: training {role} (seed {seed})"));
         let mut t = train(&ds, &cfg.train, seed, &name, role, hooks.epoch)?;

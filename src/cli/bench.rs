@@ -91,14 +91,14 @@ impl Lines {
 }
 
 /// Runs `f` with progress: bars on a terminal, plain lines ([`Lines`]) otherwise.
-fn with_bars<R>(trajectories: u64, f: impl FnOnce(&Hooks) -> R) -> R {
+fn with_bars<R>(f: impl FnOnce(&Hooks) -> R) -> R {
     use std::io::IsTerminal;
     if !std::io::stderr().is_terminal() {
         let lines = Lines::new();
         let hooks = Hooks {
             stage: &|s: &str| lines.stage(s),
             episode: &|d, n| lines.work("episodes", d, n),
-            collect: &|k| lines.work("trajectories", k, trajectories as usize),
+            collect: &|k, n| lines.work("trajectories", k, n),
             epoch: &|e, m, _, _| lines.work("epochs", e, m),
         };
         return f(&hooks);
@@ -118,8 +118,8 @@ fn with_bars<R>(trajectories: u64, f: impl FnOnce(&Hooks) -> R) -> R {
             work.set_message("episodes");
             work.set_position(d as u64);
         },
-        collect: &|k| {
-            work.set_length(trajectories);
+        collect: &|k, n| {
+            work.set_length(n as u64);
             work.set_message("trajectories");
             work.set_position(k as u64);
         },
@@ -231,7 +231,7 @@ pub fn ablation(mut cfg: Config, a: &AblationArgs) -> anyhow::Result<()> {
         factors: a.factors.clone().unwrap_or_else(|| FACTORS.iter().map(|s| s.to_string()).collect()),
         full: a.full,
     };
-    let runs = with_bars(cfg.collect.trajectories_d as u64, |hooks| ablation::run(&cfg, &opts, &cache, hooks))?;
+    let runs = with_bars(|hooks| ablation::run(&cfg, &opts, &cache, hooks))?;
     let stages: Vec<(String, f64)> = vec![(
         "collect + train + evaluate".into(),
         runs.iter().flat_map(|f| &f.levels).flat_map(|l| l.run.stages.iter().map(|(_, t)| t)).sum(),
@@ -312,7 +312,7 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Resul
         shard: a.shard,
         pose_range: a.draw.pose_range,
     };
-    let run = with_bars(cfg.collect.trajectories_d as u64, |hooks| reaching::run(&cfg, &opts, &cache, hooks))?;
+    let run = with_bars(|hooks| reaching::run(&cfg, &opts, &cache, hooks))?;
     let Some(run) = run else {
         shard_done(a.shard.unwrap_or(Shard { index: 1, count: 1 }), &cache, "reaching");
         return Ok(());
@@ -388,8 +388,7 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
         shard: a.shard,
         pose_range: a.draw.pose_range,
     };
-    let ntraj = cfg.collect.trajectories_d.max(cfg.collect.trajectories_e) as u64;
-    let run = with_bars(ntraj, |hooks| imitation::run(&cfg, &opts, &cache, hooks))?;
+    let run = with_bars(|hooks| imitation::run(&cfg, &opts, &cache, hooks))?;
     let Some(run) = run else {
         shard_done(a.shard.unwrap_or(Shard { index: 1, count: 1 }), &cache, "imitation");
         return Ok(());

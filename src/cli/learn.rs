@@ -50,10 +50,7 @@ fn how(cache: &Cache, t: Instant) -> String {
 pub fn collect(cfg: &Config, scene: &str, kinds: &[Kind], seed: u64, cache: &Cache) -> anyhow::Result<()> {
     let setup = setup_for(scene, cfg, seed)?;
     for &kind in kinds {
-        let n = match kind {
-            Kind::D => cfg.collect.trajectories_d,
-            Kind::E => cfg.collect.trajectories_e,
-        };
+        let n = units::trajectories(cfg, kind);
         let pb = bar(n as u64, format!("{scene} {}", kind.name()));
         let t = Instant::now();
         let ds = units::dataset(cache, Code::built(), setup.as_ref(), cfg, kind, seed, &|k| pb.set_position(k as u64))?;
@@ -82,7 +79,10 @@ pub fn train(cfg: &Config, scene: &str, kinds: &[Kind], seed: u64, cache: &Cache
         let hooks = Hooks {
             stage: &|s: &str| pb.set_message(s.to_string()),
             episode: &|_, _| {},
-            collect: &|k| pb.set_position(k as u64),
+            collect: &|k, n| {
+                pb.set_length(n as u64);
+                pb.set_position(k as u64);
+            },
             epoch: &|e, _, tl, vl| {
                 pb.set_position(e as u64);
                 pb.set_message(format!("{scene} {role} loss {tl:.4}/{vl:.4}"));
