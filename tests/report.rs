@@ -35,17 +35,29 @@ fn table_rows(md: &str) -> Vec<&str> {
 #[test]
 fn rendering_a_committed_result_again_keeps_every_number() {
     let results = root().join("results");
-    let mut jsons: Vec<PathBuf> = std::fs::read_dir(&results)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.extension().is_some_and(|e| e == "json"))
-        .collect();
+    // Every result's JSON, in results/ and one folder below it (results/ablation-schedule/ ...).
+    let mut jsons = Vec::new();
+    let mut dirs = vec![results.clone()];
+    for e in std::fs::read_dir(&results).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            dirs.push(p);
+        }
+    }
+    for d in &dirs {
+        for e in std::fs::read_dir(d).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|e| e == "json") {
+                jsons.push(p);
+            }
+        }
+    }
     jsons.sort();
     assert!(jsons.len() >= 3, "expected the committed tables' JSON in results/, found {jsons:?}");
     let tmp = tempfile::tempdir().unwrap();
     for json in &jsons {
         let stem = json.file_stem().unwrap().to_str().unwrap();
-        let out = tmp.path().join(stem);
+        let out = tmp.path().join(json.strip_prefix(&results).unwrap()).with_extension("");
         let o = c2f(&["report", json.to_str().unwrap(), "--out", out.to_str().unwrap()]);
         assert!(o.status.success(), "{stem}: {}", String::from_utf8_lossy(&o.stderr));
         let new_json = out.join(format!("{stem}.json"));
@@ -64,7 +76,7 @@ fn rendering_a_committed_result_again_keeps_every_number() {
             assert!(out.join(format!("{stem}.png")).exists(), "{stem}.png not written");
         }
         // Rendering the rendered files again changes nothing but the note's date.
-        let again = tmp.path().join(format!("{stem}-again"));
+        let again = out.with_extension("again");
         let o = c2f(&["report", new_json.to_str().unwrap(), "--out", again.to_str().unwrap()]);
         assert!(o.status.success(), "{stem} again: {}", String::from_utf8_lossy(&o.stderr));
         assert_eq!(
