@@ -207,18 +207,37 @@ pub fn curve(title: &str, x_desc: &str, y_desc: &str, series: &[Series], path: &
         if !x0.is_finite() {
             (x0, x1) = (1.0, 10.0);
         }
+        // Ticks at the levels themselves (log scale: 10, 25, 50, 100 …), not at 1–9 × 10^k.
+        let mut ticks: Vec<f64> =
+            series.iter().flat_map(|(_, p)| p.iter().map(|q| q.0)).filter(|x| *x > 0.0 && x.is_finite()).collect();
+        ticks.sort_by(f64::total_cmp);
+        ticks.dedup();
         let mut chart = ChartBuilder::on(&area)
             .caption(title, ("sans-serif", 20))
             .margin(15)
             .x_label_area_size(40)
             .y_label_area_size(60)
-            .build_cartesian_2d((x0 / 1.3..x1 * 1.3).log_scale(), 0.0..y1 * 1.08)
+            .build_cartesian_2d((x0 / 1.3..x1 * 1.3).log_scale().with_key_points(ticks), 0.0..y1 * 1.08)
             .map_err(err)?;
-        chart.configure_mesh().x_desc(x_desc).y_desc(y_desc).label_style(("sans-serif", 14)).draw().map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc(x_desc)
+            .y_desc(y_desc)
+            .x_label_formatter(&|x| format!("{x}"))
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(err)?;
         let mut items = Vec::new();
         for (k, (name, p)) in series.iter().enumerate() {
             let color = COLORS[k % COLORS.len()];
-            let p: Vec<(f64, f64, f64, f64)> = p.iter().copied().filter(|p| p.0 > 0.0 && p.1.is_finite()).collect();
+            // Each series a little to the side (2 % in x, on the log axis) so that the intervals
+            // of series at one level do not hide one another.
+            let dodge = 1.0 + 0.02 * (k as f64 - (series.len() as f64 - 1.0) / 2.0);
+            let p: Vec<(f64, f64, f64, f64)> = p
+                .iter()
+                .filter(|p| p.0 > 0.0 && p.1.is_finite())
+                .map(|&(x, m, lo, hi)| (x * dodge, m, lo, hi))
+                .collect();
             let line: Vec<(f64, f64)> = p.iter().map(|q| (q.0, q.1)).collect();
             chart.draw_series(std::iter::once(PathElement::new(line, color.stroke_width(2)))).map_err(err)?;
             chart.draw_series(p.iter().map(|q| Circle::new((q.0, q.1), 4, color.filled()))).map_err(err)?;
@@ -226,7 +245,7 @@ pub fn curve(title: &str, x_desc: &str, y_desc: &str, series: &[Series], path: &
                 .draw_series(
                     p.iter()
                         .filter(|q| q.2.is_finite() && q.3.is_finite())
-                        .map(|q| PathElement::new(vec![(q.0, q.2), (q.0, q.3)], color.stroke_width(1))),
+                        .map(|q| PathElement::new(vec![(q.0, q.2), (q.0, q.3)], color.stroke_width(2))),
                 )
                 .map_err(err)?;
             items.push((name.clone(), color));
