@@ -233,7 +233,9 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
          seeds, then poses within each object; the objects are strata, not resampled); *vs base*: each method's \
          position error, the level minus the base level on the same poses, with its interval and stratified \
          sign-flip p. f val: f's validation RMS x mm, y mm, yaw °; f at h, g at h (factors that change g): each network's \
-         RMS x mm, y mm, yaw ° on the at-h check's 100 held-out views at the bottleneck height. Test poses over the \
+         RMS x mm, y mm, yaw ° on the at-h check's 100 held-out views at the bottleneck height; built here: the \
+         collection and training this run did for the level (0 where its datasets and networks were read back from \
+         the cache, as the base level's are after its first factor). Test poses over the \
          whole task space. `c2f bench ablation --full` adds the costly levels.\n\n",
         r.objects.len(),
         r.objects.join(", "),
@@ -259,7 +261,7 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
             s.push_str(&format!("{} mm | {} ° | ", m.name(), m.name()));
         }
         s.push_str(if at_h { "f at h | g at h | " } else { "" });
-        s.push_str("vs base: position error, mm | train s |\n|");
+        s.push_str("vs base: position error, mm | built here, s |\n|");
         s.push_str(&" --- |".repeat(2 + 2 * METHODS.len() + if at_h { 2 } else { 0 } + 2));
         s.push('\n');
         for l in &f.levels {
