@@ -8,6 +8,8 @@ cargo run --release -- tasks-report
 cargo run --release -- bench reaching
 cargo run --release -- bench imitation
 cargo run --release -- bench ablation   # about an hour on 2 cores
+# The data-efficiency curve with 3 training seeds.
+cargo run --release -- bench ablation --factors d-size --seeds 3 --out results/ablation-d-size
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
 # The thorough runs (3 training seeds; hours on 2 cores; every unit is cached, so they resume).
