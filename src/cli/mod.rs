@@ -247,9 +247,8 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         }
         Command::Report { json, out } => {
             let out = out.unwrap_or_else(|| json.parent().map(PathBuf::from).unwrap_or_default());
-            let args: Vec<String> = std::env::args().skip(1).collect();
             let rendered = crate::report::Rendered {
-                command: format!("c2f {}", args.join(" ")),
+                command: crate::report::command_line(),
                 git_commit: crate::report::git_commit(),
                 date: crate::report::utc_now(),
             };

@@ -123,15 +123,21 @@ pub fn utc_now() -> String {
     format!("{y:04}-{m:02}-{d:02} {:02}:{:02}:{:02} UTC", rem / 3600, (rem % 3600) / 60, rem % 60)
 }
 
+/// This process's command line, as `c2f ARGS…` (whatever the binary's path).
+pub fn command_line() -> String {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.is_empty() {
+        "c2f".into()
+    } else {
+        format!("c2f {}", args.join(" "))
+    }
+}
+
 impl Provenance {
     /// Provenance for a run of `cfg` with pose seed `seed` and training seeds `seeds`, started by
     /// the current process's command line.
     pub fn new(cfg: &crate::config::Config, seed: u64, seeds: &[u64]) -> Provenance {
-        let args: Vec<String> = std::env::args().collect();
-        let command = match args.first() {
-            Some(_) => format!("c2f {}", args[1..].join(" ")),
-            None => "c2f".into(),
-        };
+        let command = command_line();
         let yaml = cfg.to_yaml();
         Provenance {
             command,
@@ -570,7 +576,7 @@ impl ResultKind {
 /// recorded in the provenance: nothing is simulated or trained. Returns the kind and the stem.
 pub fn rerender(json: &Path, out: &Path, rendered: Rendered) -> Result<(ResultKind, String)> {
     let bytes = std::fs::read(json).map_err(Error::io("reading", json))?;
-    let value: serde_json::Value = serde_json::from_slice(&bytes)
+    let mut value: serde_json::Value = serde_json::from_slice(&bytes)
         .map_err(|e| Error::Invalid(format!("{} is not JSON ({e}); give a result's .json", json.display())))?;
     let command = value.pointer("/provenance/command").and_then(|c| c.as_str()).ok_or_else(|| {
         Error::Invalid(format!(
@@ -597,24 +603,17 @@ pub fn rerender(json: &Path, out: &Path, rendered: Rendered) -> Result<(ResultKi
         ))
     };
     std::fs::create_dir_all(out).map_err(Error::io("creating", out))?;
+    value["provenance"]["rendered"] =
+        serde_json::to_value(&rendered).map_err(|e| Error::Invalid(format!("encoding the rendering: {e}")))?;
     match kind {
         ResultKind::Imitation => {
-            let mut r: imitation::ImitationReport =
-                serde_json::from_value(value).map_err(|e| decode("bench imitation", e))?;
-            r.provenance.rendered = Some(rendered);
-            imitation::write(&r, out, &stem)?;
+            imitation::write(&serde_json::from_value(value).map_err(|e| decode("bench imitation", e))?, out, &stem)?
         }
         ResultKind::Reaching => {
-            let mut r: reaching::ReachingReport =
-                serde_json::from_value(value).map_err(|e| decode("bench reaching", e))?;
-            r.provenance.rendered = Some(rendered);
-            reaching::write(&r, out, &stem)?;
+            reaching::write(&serde_json::from_value(value).map_err(|e| decode("bench reaching", e))?, out, &stem)?
         }
         ResultKind::Ablation => {
-            let mut r: ablation::AblationReport =
-                serde_json::from_value(value).map_err(|e| decode("bench ablation", e))?;
-            r.provenance.rendered = Some(rendered);
-            ablation::write(&r, out, &stem)?;
+            ablation::write(&serde_json::from_value(value).map_err(|e| decode("bench ablation", e))?, out, &stem)?
         }
     }
     Ok((kind, stem))
