@@ -297,9 +297,9 @@ fn any_batch_on_any_thread_count_gives_the_single_thread_result() {
         for threads in [2, 3, 4, 6, 8] {
             let many = pool(threads).install(run);
             assert_eq!(one.0, many.0, "predictions, {n} images on {threads} threads");
-            // Gradients sum over chunks in another order: equal to fp32 rounding (1e-4 relative).
-            let dg = one.1.iter().zip(&many.1).map(|(a, b)| (a - b).abs() / a.abs().max(1.0)).fold(0f32, f32::max);
-            assert!(dg < 1e-4, "gradients, {n} images on {threads} threads: max relative difference {dg}");
+            // Gradients are summed over fixed chunks in chunk order: the same bits on any pool.
+            let same = one.1.iter().zip(&many.1).all(|(a, b)| a.to_bits() == b.to_bits());
+            assert!(same, "gradients, {n} images on {threads} threads differ");
         }
     }
 }

@@ -44,8 +44,14 @@ pub const SIM_CODE: &[&str] = &[
 /// Code that shapes datasets: self-supervised collection and the dataset format.
 pub const COLLECT_CODE: &[&str] = &["src/learn/collect.rs", "src/learn/dataset.rs"];
 /// Code that shapes networks (training) and what they predict (inference).
-pub const LEARN_CODE: &[&str] =
-    &["src/learn/net.rs", "src/learn/conv.rs", "src/learn/train.rs", "src/learn/uncertainty.rs"];
+pub const LEARN_CODE: &[&str] = &[
+    "src/learn/net.rs",
+    "src/learn/adam.rs",
+    "src/learn/conv/",
+    "src/learn/kernels/",
+    "src/learn/train.rs",
+    "src/learn/uncertainty.rs",
+];
 /// Code that shapes episodes: the estimators, the approach, and the keys themselves.
 pub const EVAL_CODE: &[&str] = &["src/estimate/", "src/bench/approach.rs", "src/bench/units.rs"];
 

@@ -111,6 +111,28 @@ pub enum Command {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Do two Table I runs measure the same errors? Paired two one-sided tests per method
+    /// (episodes matched by object, seed, pose and method) → OUT/STEM.md and .json.
+    Equivalence {
+        /// The old run's JSON (e.g. results/reaching-thorough.json).
+        #[arg(value_name = "OLD.json")]
+        old: PathBuf,
+        /// The new run's JSON.
+        #[arg(value_name = "NEW.json")]
+        new: PathBuf,
+        /// Margin on the position error, mm.
+        #[arg(long, default_value_t = 1.0)]
+        margin_mm: f64,
+        /// Margin on the yaw error, degrees.
+        #[arg(long, default_value_t = 1.0)]
+        margin_deg: f64,
+        /// Output directory.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// File stem of the report.
+        #[arg(long, default_value = "equivalence")]
+        stem: String,
+    },
     /// Collect the self-supervised datasets D (for f) and E (for g) of a scene (cached).
     Collect {
         /// Scene name: a reaching object (see `c2f list`).
@@ -254,6 +276,24 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             };
             let (kind, stem) = crate::report::rerender(&json, &out, rendered)?;
             eprintln!("rendered {kind:?} result {} → {}/{stem}.*", json.display(), out.display());
+            Ok(())
+        }
+        Command::Equivalence { old, new, margin_mm, margin_deg, out, stem } => {
+            let margins = crate::report::equivalence::Margins { mm: margin_mm, deg: margin_deg };
+            let eq = crate::report::equivalence::compare(&old, &new, margins)?;
+            eq.write(&out, &stem)?;
+            for t in eq.tests.iter().filter(|t| t.method == "all methods") {
+                eprintln!(
+                    "{}: {:+.2} [{:+.2}, {:+.2}] over {} pairs: {}",
+                    t.metric,
+                    t.difference,
+                    t.interval.0,
+                    t.interval.1,
+                    t.pairs,
+                    if t.equivalent { "equivalent" } else { "not shown equivalent" }
+                );
+            }
+            eprintln!("wrote {}/{stem}.md and .json", out.display());
             Ok(())
         }
         Command::Collect { scene, kind, common } => {

@@ -14,6 +14,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use super::conv::linear;
 use crate::error::Result;
 
 /// Settings of the *Predicted* uncertainty network.
@@ -77,15 +78,12 @@ impl PredictedNet {
         Ok(PredictedNet { varmap, vars, cfg: cfg.clone() })
     }
 
-    fn forward(&self, x: &Tensor) -> Result<Tensor> {
+    /// The MLP's output; `grad`: build the autograd graph (training). The layers are the fused
+    /// [`linear`] op, whose gemm gives the same bits on any thread count and CPU.
+    fn forward(&self, x: &Tensor, grad: bool) -> Result<Tensor> {
         let mut h = x.clone();
         for i in 0..3 {
-            h = h
-                .broadcast_matmul(&self.vars[2 * i].as_tensor().t()?)?
-                .broadcast_add(self.vars[2 * i + 1].as_tensor())?;
-            if i < 2 {
-                h = h.relu()?;
-            }
+            h = linear(&h, self.vars[2 * i].as_tensor(), self.vars[2 * i + 1].as_tensor(), i < 2, grad)?;
         }
         // softplus keeps the error positive.
         Ok((h.exp()? + 1.0)?.log()?)
@@ -103,7 +101,7 @@ impl PredictedNet {
         let params = candle_nn::ParamsAdamW { lr: cfg.lr, weight_decay: 0.0, ..Default::default() };
         let mut opt = candle_nn::AdamW::new(net.vars.clone(), params)?;
         for _ in 0..cfg.epochs {
-            let loss = (net.forward(&x)? - &y)?.sqr()?.mean_all()?;
+            let loss = (net.forward(&x, true)? - &y)?.sqr()?.mean_all()?;
             opt.backward_step(&loss)?;
         }
         Ok(net)
@@ -114,7 +112,7 @@ impl PredictedNet {
         if pred.is_empty() {
             return Ok(vec![]);
         }
-        let out = self.forward(&features(pred)?)?.to_vec2::<f32>()?;
+        let out = self.forward(&features(pred)?, false)?.to_vec2::<f32>()?;
         Ok(out.iter().map(|r| [0, 1, 2].map(|d| (r[d] as f64 * OUT_SCALE[d]).max(self.cfg.floor[d]))).collect())
     }
 

@@ -14,6 +14,7 @@ use crate::error::{Error, Result};
 use crate::report::stats::{Comparison, Verdict};
 
 pub mod ablation;
+pub mod equivalence;
 pub mod figure;
 pub mod imitation;
 pub mod paper;

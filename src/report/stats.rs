@@ -89,6 +89,12 @@ pub fn stratified_mean_difference(pairs: &[Pair]) -> f64 {
 /// resample the training seeds, then within each (seed, stratum) its pairs (poses), with
 /// replacement; `BOOTSTRAP` resamples from `seed`.
 pub fn bootstrap_interval(pairs: &[Pair], seed: u64) -> (f64, f64) {
+    bootstrap_interval_at(pairs, seed, ALPHA)
+}
+
+/// [`bootstrap_interval`] at level `1 − alpha` (e.g. 0.10 for the 90 % interval of two one-sided
+/// tests at 5 %).
+pub fn bootstrap_interval_at(pairs: &[Pair], seed: u64, alpha: f64) -> (f64, f64) {
     if pairs.is_empty() {
         return (f64::NAN, f64::NAN);
     }
@@ -116,7 +122,7 @@ pub fn bootstrap_interval(pairs: &[Pair], seed: u64) -> (f64, f64) {
     }
     stats.sort_by(f64::total_cmp);
     let q = |f: f64| stats[((f * (stats.len() - 1) as f64).round() as usize).min(stats.len() - 1)];
-    (q(ALPHA / 2.0), q(1.0 - ALPHA / 2.0))
+    (q(alpha / 2.0), q(1.0 - alpha / 2.0))
 }
 
 /// Two-sided p-value of the sign-flip permutation test of [`stratified_mean_difference`] = 0:
