@@ -28,6 +28,7 @@ pub mod learn;
 pub mod par;
 pub mod paths;
 pub mod report;
+pub mod seeds;
 pub mod sim;
 pub mod tasks;
 pub mod validate;

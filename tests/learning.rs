@@ -11,8 +11,10 @@ use c2f::tasks::setup::ReachSetup;
 #[test]
 fn quick_training_learns_the_bottleneck() {
     let mut cfg = Config::default();
-    cfg.train.max_epochs = 12;
-    cfg.train.patience = 12;
+    // 20 epochs: with 12, the seed tree's draw of D ended at 0.301 of the label spread (18.7 of
+    // 62.1 mm), a coin toss on the seed rather than a check that f learns.
+    cfg.train.max_epochs = 20;
+    cfg.train.patience = 20;
     let setup = ReachSetup::new(ReachObject::named("stapler").unwrap(), &cfg.world(), 1).unwrap();
     let ds = collect(&setup, &cfg.collect_settings(), Kind::D, 25, 1, &|_| {}).unwrap();
     let t = train(&ds, &cfg.train, 1, "stapler", "f", &|_, _, _, _| {}).unwrap();

@@ -19,7 +19,6 @@ use crate::cache::Cache;
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::estimate::Method;
-use crate::hash::sub_seed;
 use crate::sim::camera::Channels;
 use crate::tasks::poses::PoseRange;
 use crate::tasks::reach::ReachObject;
@@ -223,7 +222,7 @@ pub fn run(base: &Config, opts: &AblationOptions, cache: &Cache, hooks: &Hooks) 
                 let code = Code::built();
                 for name in &opts.objects {
                     let setup =
-                        ReachSetup::new(ReachObject::named(name)?, &level.cfg.world(), sub_seed(opts.seed, name))?;
+                        ReachSetup::new(ReachObject::named(name)?, &level.cfg.world(), crate::seeds::bottleneck(opts.seed, name))?;
                     for &s in &opts.seeds.0 {
                         let (f, fu, _) = network(cache, code, &setup, &level.cfg, "f", s, hooks)?;
                         let (g, gu, _) = network(cache, code, &setup, &level.cfg, "g", s, hooks)?;

@@ -17,8 +17,6 @@ use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -31,7 +29,6 @@ use crate::cache::{Cache, Unit};
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::estimate::{Estimator, Filtering, Oracle, Pose2, Sigma3, Uncertainty, VisualServoing};
-use crate::hash::sub_seed;
 use crate::learn::train::Trained;
 use crate::sim::pose::{reach_error, vertical, xyz_yaw, yaw_of};
 use crate::sim::{Camera, Image, World};
@@ -444,7 +441,7 @@ fn run_one(
     let v = nets.f.info.val;
     let prior = Sigma3::new(v.rms_x.max(1e-4), v.rms_y.max(1e-4), v.rms_yaw.max(1e-4));
     let mut est = m.estimator(prior, Pose2::new(tp[0], tp[1], tp[3]));
-    let mut rng = ChaCha8Rng::seed_from_u64(sub_seed(seed, &format!("{}/{p}/{}", setup.task.name(), m.slug())));
+    let mut rng = crate::seeds::episode(seed, setup.task.name(), p, &m.slug());
     let f = Predictor { trained: &nets.f, mc_samples: MC_SAMPLES };
     let aopt = ApproachOptions {
         start,

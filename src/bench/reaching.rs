@@ -13,8 +13,6 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::bench::approach::{approach, ApproachOptions, Predictor};
@@ -25,7 +23,6 @@ use crate::cache::Cache;
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::estimate::{Method, Pose2, Sigma3};
-use crate::hash::sub_seed;
 use crate::learn::train::Trained;
 use crate::sim::pose::{reach_error, vertical, xyz_yaw, yaw_of, Pose};
 use crate::sim::settings::TaskSpace;
@@ -178,7 +175,7 @@ fn prepare(cfg: &Config, opts: &ReachingOptions, cache: &Cache) -> Result<Vec<Pr
         }
         let mut w = obj.load(&cfg.world())?;
         reach::check_size(&name, &reach::extent(&w)?, &cfg.task_space)?;
-        let setup = ReachSetup::new(obj, &cfg.world(), sub_seed(opts.seed, &name))?;
+        let setup = ReachSetup::new(obj, &cfg.world(), crate::seeds::bottleneck(opts.seed, &name))?;
         let b_obj = reach::object_pose(&w)?.inverse() * setup.bottleneck();
         let margin = reach::footprint(&w).map(|f| f.radius()).unwrap_or(0.0);
         let drawn = test_poses(&mut w, &cfg.task_space, &name, opts.poses, opts.seed, opts.pose_range, margin, &b_obj)?;
@@ -323,8 +320,7 @@ fn run_episode(cfg: &Config, job: &Job, mc_samples: usize, world: &mut World, ca
     est.reset();
     let tp = xyz_yaw(&truth);
     est.set_truth(Pose2::new(tp[0], tp[1], tp[3]));
-    let mut rng =
-        ChaCha8Rng::seed_from_u64(sub_seed(job.seed, &format!("{}/{}/{}", setup.name(), job.index, job.method.name())));
+    let mut rng = crate::seeds::episode(job.seed, &setup.name(), job.index, &job.method.slug());
     let predictor = Predictor { trained, mc_samples };
     let opt = ApproachOptions {
         start,

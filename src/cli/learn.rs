@@ -23,7 +23,7 @@ pub fn quick(cfg: &mut Config) {
 /// The collection setup of a scene name (a reaching object; its bottleneck seeded by `seed`).
 pub fn setup_for(scene: &str, cfg: &Config, seed: u64) -> crate::Result<Box<dyn Setup>> {
     let obj = ReachObject::named(scene)?;
-    Ok(Box::new(ReachSetup::new(obj, &cfg.world(), crate::hash::sub_seed(seed, scene))?))
+    Ok(Box::new(ReachSetup::new(obj, &cfg.world(), crate::seeds::bottleneck(seed, scene))?))
 }
 
 fn bar(len: u64, msg: String) -> ProgressBar {

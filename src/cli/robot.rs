@@ -37,7 +37,7 @@ pub fn render_object(cfg: &Config, file: &Path, out: &Path) -> anyhow::Result<()
     let mut world = obj.load(&cfg.world())?;
     let ext = reach::extent(&world)?;
     let size_check = reach::check_size(&name, &ext, &cfg.task_space);
-    let setup = ReachSetup::new(obj, &cfg.world(), crate::hash::sub_seed(0, &name))?;
+    let setup = ReachSetup::new(obj, &cfg.world(), crate::seeds::bottleneck(0, &name))?;
     let b = setup.bottleneck();
     let ts = &cfg.task_space;
     let mut wrist = Camera::wrist(world.model(), &world.arm, cfg.camera.wrist_size)?;

@@ -20,7 +20,7 @@
 
 use std::time::Instant;
 
-use rand::{Rng, SeedableRng};
+use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -116,12 +116,13 @@ struct Trajectory {
     images: Vec<u8>,
 }
 
-fn rng_for(seed: u64, kind: Kind, index: usize) -> ChaCha8Rng {
+/// The stream `collect/{scene}/{D|E}/{index}` of the training seed (`crate::seeds`).
+fn rng_for(scene: &str, seed: u64, kind: Kind, index: usize) -> ChaCha8Rng {
     let k = match kind {
-        Kind::D => 0x0D,
-        Kind::E => 0x0E,
+        Kind::D => "D",
+        Kind::E => "E",
     };
-    ChaCha8Rng::seed_from_u64(seed ^ (k << 56) ^ ((index as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)))
+    crate::seeds::collection(seed, scene).child(k).child(index).rng()
 }
 
 fn uniform(rng: &mut ChaCha8Rng, half: f64) -> f64 {
@@ -135,6 +136,7 @@ fn uniform(rng: &mut ChaCha8Rng, half: f64) -> f64 {
 /// Start and target poses of trajectory `index` (D: one target; E: `e_moves` targets, visited
 /// in turn).
 pub fn trajectory_poses(
+    scene: &str,
     cfg: &CollectSettings,
     bottleneck: &Pose,
     kind: Kind,
@@ -142,7 +144,7 @@ pub fn trajectory_poses(
     index: usize,
 ) -> (Pose, Vec<Pose>) {
     let c = &cfg.collect;
-    let mut rng = rng_for(seed, kind, index);
+    let mut rng = rng_for(scene, seed, kind, index);
     let b = bottleneck.translation.vector;
     let by = yaw_of(&bottleneck.rotation);
     let ts = &cfg.world.task_space;
@@ -210,7 +212,7 @@ fn run_trajectory(
     index: usize,
 ) -> Result<Trajectory> {
     let bottleneck = setup.bottleneck();
-    let (start, targets) = trajectory_poses(cfg, &bottleneck, kind, seed, index);
+    let (start, targets) = trajectory_poses(&setup.name(), cfg, &bottleneck, kind, seed, index);
     scene.reset_at(&start)?;
     let world = scene.world();
     world.settle();
@@ -267,7 +269,7 @@ pub fn collect_at_h(setup: &dyn Setup, cfg: &CollectSettings, n: usize, seed: u6
         || worker(setup, cfg),
         |state, i| {
             let (s, c) = worker_of(state, setup)?;
-            let mut rng = ChaCha8Rng::seed_from_u64(seed ^ (0xA7 << 56) ^ (i as u64).wrapping_mul(0x9E37_79B9));
+            let mut rng = crate::seeds::collection(seed, &setup.name()).child("at-h").child(i).rng();
             let pose = vertical(
                 bv.x + uniform(&mut rng, AT_H_POS),
                 bv.y + uniform(&mut rng, AT_H_POS),

@@ -168,7 +168,7 @@ pub struct Trained {
 pub fn split(ds: &Dataset, val_fraction: f64, seed: u64) -> (Vec<usize>, Vec<usize>) {
     let ntraj = ds.samples.iter().map(|s| s.trajectory as usize).max().map_or(0, |m| m + 1);
     let mut ids: Vec<usize> = (0..ntraj).collect();
-    ids.shuffle(&mut ChaCha8Rng::seed_from_u64(seed ^ 0x5917));
+    ids.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
     let nval = ((ntraj as f64 * val_fraction).round() as usize).clamp(1, ntraj.saturating_sub(1).max(1));
     let val: std::collections::HashSet<usize> = ids[..nval].iter().copied().collect();
     let (mut tr, mut va) = (Vec::new(), Vec::new());
@@ -287,10 +287,12 @@ pub fn train(
         )));
     }
     let t0 = Instant::now();
-    let (tr, va) = split(ds, cfg.val_fraction, seed);
-    let net = Net::new(cfg.net.clone(), ConvImpl::Fast, seed)?;
-    let mut trainer = Trainer::new(net, cfg.adam, seed ^ 0xD0);
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5A);
+    // The streams `train/{scene}/{role}/…` of the training seed (`crate::seeds`).
+    let node = crate::seeds::training(seed, scene, role);
+    let (tr, va) = split(ds, cfg.val_fraction, node.child("split").value());
+    let net = Net::new(cfg.net.clone(), ConvImpl::Fast, node.child("init").value())?;
+    let mut trainer = Trainer::new(net, cfg.adam, node.child("dropout").value());
+    let mut rng = node.child("batches").rng();
     let use_h = cfg.net.height_input;
     // Validation tensors once.
     let val_batches: Vec<(Tensor, Tensor, Tensor)> =
@@ -365,7 +367,7 @@ pub fn train(
             [(p[0] - s.x).abs(), (p[1] - s.y).abs(), wrap(p[2] - s.yaw).abs()]
         })
         .collect();
-    let predicted = PredictedNet::train(&feats, &errs, &cfg.predicted, seed ^ 0x9E)?;
+    let predicted = PredictedNet::train(&feats, &errs, &cfg.predicted, node.child("predicted").value())?;
     let info = ModelInfo {
         key: String::new(),
         scene: scene.to_string(),

@@ -13,8 +13,6 @@
 use std::time::Instant;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use crate::error::{Error, Result};
@@ -185,10 +183,6 @@ fn check_demo_geometry(env: &mut TaskEnv, demo: &Demo) -> Result<()> {
     Ok(())
 }
 
-fn fnv1a(s: &str) -> u64 {
-    s.bytes().fold(0xcbf29ce484222325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100000001b3))
-}
-
 /// Why a pose is redrawn when the demo replayed from the true bottleneck fails there.
 pub const ORACLE_FAILS: &str = "the demo replayed from the true bottleneck fails";
 
@@ -224,7 +218,7 @@ pub fn sample_object_poses(
             ts.size * 100.0
         )));
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ fnv1a(&name));
+    let mut rng = crate::tasks::poses::rng_for(seed, &name);
     let dt = 1.0 / demo.control_hz;
     let opts = EpisodeOptions::default();
     poses::draw(&mut rng, ts, range.half_width(ts, footprint), n, &format!("task '{name}'"), |p| {

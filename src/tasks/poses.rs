@@ -12,7 +12,7 @@
 use std::fmt;
 use std::str::FromStr;
 
-use rand::{Rng, SeedableRng};
+use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
@@ -148,7 +148,7 @@ pub fn reasons_text(redrawn: &[(String, usize)]) -> String {
 
 /// The seeded pose sequence of a scene: the same for every method, network and training seed.
 pub fn rng_for(seed: u64, scene: &str) -> ChaCha8Rng {
-    ChaCha8Rng::seed_from_u64(crate::hash::sub_seed(seed, scene) ^ 0x7E57)
+    crate::seeds::Seed::root(seed).child("poses").child(scene).rng()
 }
 
 /// The kinematic and geometric checks of one pose (see the module docs); `path` holds the tcp
@@ -203,6 +203,7 @@ pub fn demo_path(demo: &Demo, b: &Pose, dt: f64, stride: usize) -> Vec<Pose> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::SeedableRng;
 
     #[test]
     fn full_range_spans_the_task_space_and_inset_does_not() {
