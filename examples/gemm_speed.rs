@@ -34,7 +34,11 @@ fn main() {
                 sgemm(m, n, k, &mut c, n, false, &a, a_rs, a_cs, &b, b_rs, b_cs);
             }
             let s = t.elapsed().as_secs_f64();
-            println!("{:>6} {label:8} {m:5}×{n:4}×{k:5}: {:6.1} GFLOP/s", lvl.name(), 2.0 * (m * n * k * reps) as f64 / s / 1e9);
+            println!(
+                "{:>6} {label:8} {m:5}×{n:4}×{k:5}: {:6.1} GFLOP/s",
+                lvl.name(),
+                2.0 * (m * n * k * reps) as f64 / s / 1e9
+            );
         }
     }
 }

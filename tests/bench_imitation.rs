@@ -115,8 +115,9 @@ fn reference() -> &'static (PathBuf, PathBuf, (usize, usize)) {
 #[test]
 fn quick_run_has_every_row_and_resumes_after_a_kill() {
     let (out_a, _, (reused, built)) = reference();
-    // 2 tasks × (D, E, f, g, the at-h check of f and g) + 2 tasks × 3 poses × 5 methods.
-    assert_eq!(*built, 10 + 30, "units built by a cold run");
+    // 2 tasks × (D, E, f, g, the at-h check of f and g) + 2 tasks × 3 poses × every row.
+    let rows = c2f::bench::imitation::ImMethod::all().len();
+    assert_eq!(*built, 10 + 2 * 3 * rows, "units built by a cold run");
     assert_eq!(*reused, 0, "a cold run reads no unit twice");
     let j = json(out_a);
     for key in ["provenance", "tasks", "poses_per_task", "seeds", "methods", "paper", "findings", "episodes"] {
@@ -126,12 +127,12 @@ fn quick_run_has_every_row_and_resumes_after_a_kill() {
     for n in ["Visual Servoing", "Visual Servoing + Correction", "Filtering", "Filtering + Correction", "Oracle"] {
         assert!(names.contains(&n), "missing row {n}");
     }
-    assert_eq!(j["episodes"].as_array().unwrap().len(), 2 * 3 * 5);
+    assert_eq!(j["episodes"].as_array().unwrap().len(), 2 * 3 * rows);
     for f in ["imitation.md", "imitation.csv", "imitation.tex", "imitation.png"] {
         assert!(out_a.join(f).is_file(), "missing {f}");
     }
     let csv = std::fs::read_to_string(out_a.join("imitation.csv")).unwrap();
-    assert_eq!(csv.lines().filter(|l| !l.starts_with('#')).count(), 1 + 30);
+    assert_eq!(csv.lines().filter(|l| !l.starts_with('#')).count(), 1 + 2 * 3 * rows);
     // The paper's average is over the tasks run (lid and bottle), not all eight.
     let vs = j["paper"].as_array().unwrap().iter().find(|p| p["name"] == "Visual Servoing").unwrap();
     assert_eq!(vs["average"].as_f64().unwrap(), 65.0);
@@ -153,7 +154,7 @@ fn quick_run_has_every_row_and_resumes_after_a_kill() {
     child.kill().unwrap();
     let _ = child.wait();
     let done = find(&cache_b.join("episodes"), "episode.json").len();
-    assert!((3..30).contains(&done), "{done} episodes finished before the kill");
+    assert!((3..2 * 3 * rows).contains(&done), "{done} episodes finished before the kill");
     let o = run(&out_b, &cache_b, &[]);
     assert!(counts(&o).0 >= done, "finished episodes were rerun");
     // The cold run's header needs no build cost (its wall time is it); the resumed one says
@@ -213,8 +214,13 @@ fn a_changed_demo_rebuilds_that_tasks_units_only() {
     text.push_str("\n# edited\n");
     std::fs::write(demos.join("bottle.yaml"), text).unwrap();
     let o = run(&out, &cache, &["--demos", demos.to_str().unwrap()]);
-    // bottle: D, E, f, g, its at-h check and 15 episodes anew; lid: everything reused.
-    assert_eq!(counts(&o).1, 5 + 15, "{}", String::from_utf8_lossy(&o.stdout));
+    // bottle: D, E, f, g, its at-h check and 3 poses × every row anew; lid: everything reused.
+    assert_eq!(
+        counts(&o).1,
+        5 + 3 * c2f::bench::imitation::ImMethod::all().len(),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
     assert_eq!(before("lid"), lid0, "lid's units were rebuilt");
     assert_eq!(before("bottle"), 2 * bottle0, "bottle's units were not rebuilt");
 }
@@ -277,10 +283,10 @@ fn two_training_seeds_give_per_seed_and_mean_figures() {
     copy_dir(cache_a, &cache);
     let o = run(&out, &cache, &["--seeds", "2"]);
     // Seed 4's units are reused; seed 5 has its own datasets, networks, checks and episodes.
-    assert_eq!(counts(&o).1, 10 + 30);
+    assert_eq!(counts(&o).1, 10 + 2 * 3 * c2f::bench::imitation::ImMethod::all().len());
     let j = json(&out);
     assert_eq!(j["seeds"], serde_json::json!([4, 5]));
-    assert_eq!(j["episodes"].as_array().unwrap().len(), 2 * 2 * 3 * 5);
+    assert_eq!(j["episodes"].as_array().unwrap().len(), 2 * 2 * 3 * c2f::bench::imitation::ImMethod::all().len());
     for m in j["methods"].as_array().unwrap() {
         let per = m["per_seed"].as_array().unwrap();
         assert_eq!(per.len(), 2);
@@ -318,7 +324,11 @@ fn record_draws_resumed_episodes_too() {
         })
         .filter(|p| p.extension().is_some_and(|x| x == "png"))
         .collect();
-    assert_eq!(pngs.len(), 30, "one strip per episode, resumed or not");
+    assert_eq!(
+        pngs.len(),
+        2 * 3 * c2f::bench::imitation::ImMethod::all().len(),
+        "one strip per episode, resumed or not"
+    );
     // And a video beside each strip: an animated GIF, its frames the size of the canvas or
     // inside it, several per episode.
     for png in &pngs {

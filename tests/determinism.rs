@@ -24,8 +24,7 @@ fn train(n: usize, steps: usize) -> (Vec<u32>, Vec<u64>) {
         let imgs: Vec<Vec<u8>> = (0..n).map(|_| (0..IMAGE_BYTES).map(|_| rng.gen()).collect()).collect();
         let x = images_to_tensor(&imgs, Channels::Rgb, Some((0.1, &mut rng))).unwrap();
         let h = heights_to_tensor(&(0..n).map(|_| rng.gen_range(0.05..0.5)).collect::<Vec<f32>>()).unwrap();
-        let t: Vec<[f32; 4]> =
-            (0..n).map(|_| [rng.gen_range(-0.2..0.2), rng.gen_range(-0.2..0.2), 0.6, 0.8]).collect();
+        let t: Vec<[f32; 4]> = (0..n).map(|_| [rng.gen_range(-0.2..0.2), rng.gen_range(-0.2..0.2), 0.6, 0.8]).collect();
         tr.train_step(&x, Some(&h), &targets_to_tensor(&t).unwrap()).unwrap();
     }
     let weights = tr

@@ -36,5 +36,8 @@ fn train_and_bench_reaching_share_units() {
     // f came from `c2f train` (so its D is not needed); only the episodes are new.
     let episodes = json["episodes"].as_array().unwrap().len() as u64;
     let built = json["provenance"]["units_built"].as_u64().unwrap();
-    assert!(reused >= 1 && built == episodes, "bench reaching rebuilt what c2f train made ({reused} reused, {built} built)");
+    assert!(
+        reused >= 1 && built == episodes,
+        "bench reaching rebuilt what c2f train made ({reused} reused, {built} built)"
+    );
 }

@@ -221,8 +221,11 @@ pub fn run(base: &Config, opts: &AblationOptions, cache: &Cache, hooks: &Hooks) 
             if matches!(factor.name, "e-size" | "input") {
                 let code = Code::built();
                 for name in &opts.objects {
-                    let setup =
-                        ReachSetup::new(ReachObject::named(name)?, &level.cfg.world(), crate::seeds::bottleneck(opts.seed, name))?;
+                    let setup = ReachSetup::new(
+                        ReachObject::named(name)?,
+                        &level.cfg.world(),
+                        crate::seeds::bottleneck(opts.seed, name),
+                    )?;
                     for &s in &opts.seeds.0 {
                         let (f, fu, _) = network(cache, code, &setup, &level.cfg, "f", s, hooks)?;
                         let (g, gu, _) = network(cache, code, &setup, &level.cfg, "g", s, hooks)?;

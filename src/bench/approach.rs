@@ -8,9 +8,11 @@
 use rand_chacha::ChaCha8Rng;
 
 use crate::error::Result;
+use crate::estimate::registry::Context;
 use crate::estimate::{Estimator, Pose2, Prediction, Sigma3, Uncertainty};
 use crate::learn::net::{heights_to_tensor, images_to_tensor};
 use crate::learn::train::Trained;
+use crate::learn::train::ValErrors;
 use crate::learn::uncertainty::dropout_sigma;
 use crate::sim::motion::LineMove;
 use crate::sim::pose::{vertical, vertical_part, yaw_of, Pose};
@@ -169,6 +171,7 @@ pub fn approach(
                     Some(s) => Prediction::with_sigma(pose, sigma_to_robot(&tcp, &s)),
                     None => Prediction::new(pose),
                 }
+                .at_height(tcp.translation.z - h)
             } else {
                 Prediction::new(est.unwrap_or(Pose2::new(tcp.translation.x, tcp.translation.y, yaw_of(&tcp.rotation))))
             };
@@ -190,6 +193,16 @@ pub fn approach(
         predictions,
         timed_out,
     })
+}
+
+/// What a method's constructor gets from f's validation errors: the Prior σ (floored at 0.1 mm /
+/// 0.1 mrad) and σ by height above the bottleneck.
+pub fn method_context(v: &ValErrors) -> Context {
+    let floor = |s: [f64; 3]| Sigma3::new(s[0].max(1e-4), s[1].max(1e-4), s[2].max(1e-4));
+    Context {
+        prior: floor([v.rms_x, v.rms_y, v.rms_yaw]),
+        by_height: v.height_sigmas().into_iter().map(|(top, s)| (top, floor(s))).collect(),
+    }
 }
 
 /// The last-inch correction: one prediction of g at the current pose (at h), then a straight

@@ -13,14 +13,15 @@
 //! table; with several training seeds each seed has its own D, E, f, g and episodes (on the same
 //! object poses); with `--shard i/n` this process runs only its share of the units.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::Instant;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::bench::approach::{approach, correct, ApproachOptions, Predictor};
+use crate::bench::approach::{approach, correct, method_context, ApproachOptions, Predictor};
+use crate::bench::observe::{EpisodeObserver, EpisodePhase, Unobserved};
 use crate::bench::plan::{balance, deal_episodes, mine, Seeds, Shard};
 use crate::bench::units::{at_h, episode_unit, network, AtH, Code, Stored};
 use crate::bench::video;
@@ -28,73 +29,95 @@ use crate::bench::Hooks;
 use crate::cache::{Cache, Unit};
 use crate::config::Config;
 use crate::error::{Error, Result};
-use crate::estimate::{Estimator, Filtering, Oracle, Pose2, Sigma3, Uncertainty, VisualServoing};
+use crate::estimate::registry::Context;
+use crate::estimate::{Estimator, Method, Pose2};
 use crate::learn::train::Trained;
 use crate::sim::pose::{reach_error, vertical, xyz_yaw, yaw_of};
-use crate::sim::{Camera, Image, World};
+use crate::sim::Camera;
 use crate::tasks::demo::Demo;
 use crate::tasks::env::{ObjectPose, TaskEnv};
 use crate::tasks::episode::{check_demo, finish_episode, sample_object_poses, EpisodeOptions, PoseChecks};
 use crate::tasks::poses::{DrawnPoses, PoseRange};
 use crate::tasks::setup::TaskSetup;
 
-/// The methods of Table II, plus the Oracle row.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum ImMethod {
-    /// f on the current image only.
-    VisualServoing,
-    /// Visual Servoing, then the last-inch correction with g.
-    VisualServoingCorrection,
-    /// Filtering (Prior).
-    Filtering,
-    /// Filtering (Prior), then the last-inch correction with g.
-    FilteringCorrection,
-    /// The true bottleneck (the ceiling the simulation allows).
-    Oracle,
+/// A row of Table II: a registered estimator ([`Method`]), with or without g's last-inch
+/// correction. The paper's rows are Visual Servoing and Filtering (Prior), each with and without
+/// the correction, plus the Oracle; every method of the registry that is not the paper's adds
+/// two rows of its own.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct ImMethod {
+    /// The estimator of the approach.
+    pub base: Method,
+    /// Whether g corrects at h.
+    pub corrected: bool,
 }
 
+#[allow(non_upper_case_globals)]
 impl ImMethod {
-    /// All five, in table order.
-    pub const ALL: [ImMethod; 5] = [
-        ImMethod::VisualServoing,
-        ImMethod::VisualServoingCorrection,
-        ImMethod::Filtering,
-        ImMethod::FilteringCorrection,
-        ImMethod::Oracle,
-    ];
+    /// f on the current image only.
+    pub const VisualServoing: ImMethod = ImMethod { base: Method::VisualServoing, corrected: false };
+    /// Visual Servoing, then the last-inch correction with g.
+    pub const VisualServoingCorrection: ImMethod = ImMethod { base: Method::VisualServoing, corrected: true };
+    /// Filtering (Prior).
+    pub const Filtering: ImMethod = ImMethod { base: Method::FilteringPrior, corrected: false };
+    /// Filtering (Prior), then the last-inch correction with g.
+    pub const FilteringCorrection: ImMethod = ImMethod { base: Method::FilteringPrior, corrected: true };
+    /// The true bottleneck (the ceiling the simulation allows).
+    pub const Oracle: ImMethod = ImMethod { base: Method::Oracle, corrected: false };
 
-    /// Name as in Table II.
-    pub fn name(self) -> &'static str {
-        match self {
-            ImMethod::VisualServoing => "Visual Servoing",
-            ImMethod::VisualServoingCorrection => "Visual Servoing + Correction",
-            ImMethod::Filtering => "Filtering",
-            ImMethod::FilteringCorrection => "Filtering + Correction",
-            ImMethod::Oracle => "Oracle",
+    /// Every row, in table order: the paper's five, then two per registered method of our own.
+    pub fn all() -> Vec<ImMethod> {
+        let mut v = vec![
+            ImMethod::VisualServoing,
+            ImMethod::VisualServoingCorrection,
+            ImMethod::Filtering,
+            ImMethod::FilteringCorrection,
+            ImMethod::Oracle,
+        ];
+        for base in Method::all().into_iter().filter(|m| !m.spec().paper) {
+            v.extend([ImMethod { base, corrected: false }, ImMethod { base, corrected: true }]);
+        }
+        v
+    }
+
+    /// Name as in Table II (its "Filtering" is Filtering (Prior)).
+    pub fn name(self) -> String {
+        let base = if self.base == Method::FilteringPrior { "Filtering" } else { self.base.name() };
+        if self.corrected {
+            format!("{base} + Correction")
+        } else {
+            base.to_string()
         }
     }
 
-    /// File-name form.
-    pub fn slug(self) -> &'static str {
-        match self {
-            ImMethod::VisualServoing => "vs",
-            ImMethod::VisualServoingCorrection => "vs-corr",
-            ImMethod::Filtering => "filtering",
-            ImMethod::FilteringCorrection => "filtering-corr",
-            ImMethod::Oracle => "oracle",
+    /// File-name and cache form ("vs", "filtering-corr", …; the paper's rows keep their short
+    /// forms so that cache units and `--record` files keep their names).
+    pub fn slug(self) -> String {
+        let base = match self.base {
+            b if b == Method::VisualServoing => "vs".to_string(),
+            b if b == Method::FilteringPrior => "filtering".to_string(),
+            b => b.slug(),
+        };
+        if self.corrected {
+            format!("{base}-corr")
+        } else {
+            base
         }
+    }
+
+    /// The registered estimator it runs.
+    pub fn base(self) -> Method {
+        self.base
     }
 
     fn corrected(self) -> bool {
-        matches!(self, ImMethod::VisualServoingCorrection | ImMethod::FilteringCorrection)
+        self.corrected
     }
 
-    fn estimator(self, prior: Sigma3, truth: Pose2) -> Box<dyn Estimator + Send> {
-        match self {
-            ImMethod::VisualServoing | ImMethod::VisualServoingCorrection => Box::new(VisualServoing::new()),
-            ImMethod::Filtering | ImMethod::FilteringCorrection => Box::new(Filtering::new(Uncertainty::Prior, prior)),
-            ImMethod::Oracle => Box::new(Oracle::new(truth)),
-        }
+    fn estimator(self, ctx: &Context, truth: Pose2) -> Box<dyn Estimator + Send> {
+        let mut e = self.base().build_with(ctx);
+        e.set_truth(truth);
+        e
     }
 }
 
@@ -254,7 +277,7 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
     let prepared = prepare(cfg, opts)?;
     let setups: Vec<&TaskSetup> = prepared.iter().map(|(s, _)| s).collect();
     let code = Code::built();
-    let methods = if opts.methods.is_empty() { ImMethod::ALL.to_vec() } else { opts.methods.clone() };
+    let methods = if opts.methods.is_empty() { ImMethod::all() } else { opts.methods.clone() };
     let seeds = &opts.seeds.0;
     let (mut t_collect, mut t_train, mut t_eval) = (0.0, 0.0, 0.0);
     // Training first: every (task, seed, network), dealt to the shards by cost.
@@ -323,7 +346,8 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
                         "imitation",
                         setup,
                         cfg,
-                        m.slug(),
+                        &m.slug(),
+                        m.base().spec().code,
                         s,
                         p,
                         &[&nets.keys[0], &nets.keys[1]],
@@ -340,18 +364,19 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
                                 cfg.train.net.input,
                             )?;
                             let third = match opts.record {
-                                Some(_) => Some(Camera::scene(
-                                    env.world.model(),
-                                    &env.world.arm,
-                                    video::THIRD.0,
-                                    video::THIRD.1,
-                                )?),
+                                Some(_) => Some(video::Recorder::camera(&env.world)?),
                                 None => None,
                             };
                             *state = Some((env, cam, third));
                         }
                         let Some((env, cam, third)) = state.as_mut() else { unreachable!() };
-                        run_one(&run, opts.record.as_deref(), env, cam, third.as_mut())
+                        match (opts.record.as_deref(), third.as_mut()) {
+                            (Some(dir), Some(t)) => {
+                                let stem = video::episode_stem(dir, setup.task.name(), &m.slug(), s, p);
+                                run_one(&run, &mut video::Recorder::new(stem, t), env, cam)
+                            }
+                            _ => run_one(&run, &mut Unobserved, env, cam),
+                        }
                     };
                     let mut ran = false;
                     let ep = cache.get_or_build(&unit, || {
@@ -411,13 +436,8 @@ struct EpisodeRun<'a> {
     seed: u64,
 }
 
-fn run_one(
-    run: &EpisodeRun,
-    record: Option<&Path>,
-    env: &mut TaskEnv,
-    cam: &mut Camera,
-    mut third: Option<&mut Camera>,
-) -> Result<Episode> {
+/// One episode of `run`, told to `obs` as it goes (the runner knows nothing of what `obs` does).
+fn run_one(run: &EpisodeRun, obs: &mut dyn EpisodeObserver, env: &mut TaskEnv, cam: &mut Camera) -> Result<Episode> {
     let EpisodeRun { cfg, setup, nets, object, pose: p, method: m, seed } = *run;
     let demo = &setup.demo;
     let truth = demo.bottleneck(object);
@@ -426,21 +446,10 @@ fn run_one(
     let start = vertical(ts.center_x, ts.center_y, ts.start_height, yaw_of(&demo.bottleneck_in_robot.rotation));
     env.reset(object, &start, demo.initial_gripper())?;
     env.world.settle();
-    if record.is_some() {
-        env.world.start_recording(video::every(&env.world));
-    }
-    let mut phases = vec![video::Phase { from: 0, colour: video::APPROACH }];
-    let mut frames = Vec::new();
-    let mut snap = |w: &mut World, cam: &mut Camera, third: &mut Option<&mut Camera>, label: &str| -> Result<()> {
-        if let Some(t) = third.as_deref_mut() {
-            frames.push((label.to_string(), t.render(&mut w.data)?, cam.render(&mut w.data)?));
-        }
-        Ok(())
-    };
-    snap(&mut env.world, cam, &mut third, "start")?;
-    let v = nets.f.info.val;
-    let prior = Sigma3::new(v.rms_x.max(1e-4), v.rms_y.max(1e-4), v.rms_yaw.max(1e-4));
-    let mut est = m.estimator(prior, Pose2::new(tp[0], tp[1], tp[3]));
+    obs.begin(&mut env.world)?;
+    obs.phase(&env.world, EpisodePhase::Approach);
+    obs.moment(&mut env.world, cam, "start")?;
+    let mut est = m.estimator(&method_context(&nets.f.info.val), Pose2::new(tp[0], tp[1], tp[3]));
     let mut rng = crate::seeds::episode(seed, setup.task.name(), p, &m.slug());
     let f = Predictor { trained: &nets.f, mc_samples: MC_SAMPLES };
     let aopt = ApproachOptions {
@@ -450,37 +459,29 @@ fn run_one(
         bounds: ApproachOptions::bounds_around(ts, crate::tasks::poses::APPROACH_MARGIN),
     };
     let a = approach(&mut env.world, cam, &f, est.as_mut(), &aopt, &mut rng)?;
-    snap(&mut env.world, cam, &mut third, "approach")?;
+    obs.moment(&mut env.world, cam, "approach")?;
     let mut before_correction = None;
     if m.corrected() {
         let (_, h_mm, deg) = reach_error(&xyz_yaw(&env.world.tcp_pose()), &tp);
         before_correction = Some([h_mm, deg]);
         let g = Predictor { trained: &nets.g, mc_samples: MC_SAMPLES };
-        phases.push(video::Phase { from: env.world.recorded(), colour: video::CORRECTION });
+        obs.phase(&env.world, EpisodePhase::Correction);
         correct(&mut env.world, cam, &g, truth.translation.z)?;
-        snap(&mut env.world, cam, &mut third, "correction")?;
+        obs.moment(&mut env.world, cam, "correction")?;
     }
     let reached = env.world.tcp_pose();
     let r = xyz_yaw(&reached);
     let (error_mm, error_h_mm, error_deg) = reach_error(&r, &tp);
-    phases.push(video::Phase { from: env.world.recorded(), colour: video::REPLAY });
+    obs.phase(&env.world, EpisodePhase::Replay);
     let outcome = finish_episode(env, demo, &EpisodeOptions::default());
-    let recording = env.world.stop_recording();
-    snap(&mut env.world, cam, &mut third, if outcome.success { "success" } else { "failure" })?;
+    obs.end(&mut env.world, cam, outcome.success)?;
     let mut reason = outcome.reason.clone();
     if a.timed_out {
         reason = Some(format!("approach did not reach h within {} steps; {}", a.steps, reason.unwrap_or_default()));
     }
-    if let Some(dir) = record {
-        let stem = video::episode_stem(dir, setup.task.name(), m.slug(), seed, p);
-        save_strip(&stem.with_extension("png"), &frames)?;
-        if let Some(t) = third {
-            video::write_gif(&stem.with_extension("gif"), env.world.model(), t, cam, &recording.states, &phases)?;
-        }
-    }
     Ok(Episode {
         task: setup.task.name().to_string(),
-        method: m.name().to_string(),
+        method: m.name(),
         seed,
         pose: p,
         object: [object.x, object.y, object.yaw],
@@ -495,35 +496,4 @@ fn run_one(
         approach_steps: a.steps,
         before_correction,
     })
-}
-
-/// A PNG strip: one column per key moment, the third-person view above the wrist view.
-fn save_strip(path: &Path, frames: &[(String, Image, Image)]) -> Result<()> {
-    let Some((_, first_third, first_wrist)) = frames.first() else { return Ok(()) };
-    let (w, h) = (first_third.width, first_third.height);
-    let scale = (h / first_wrist.height).max(1);
-    let wh = first_wrist.height * scale;
-    let width = w * frames.len();
-    let mut strip = Image { width, height: h + wh, rgb: vec![0; width * (h + wh) * 3] };
-    let mut put = |x: usize, y: usize, px: &[u8]| {
-        let k = (y * width + x) * 3;
-        strip.rgb[k..k + 3].copy_from_slice(&px[..3]);
-    };
-    for (i, (_, third, wrist)) in frames.iter().enumerate() {
-        for y in 0..h {
-            for x in 0..w {
-                let k = (y * w + x) * 3;
-                put(i * w + x, y, &third.rgb[k..]);
-            }
-        }
-        let ww = wrist.width;
-        let off = w.saturating_sub(ww * scale) / 2;
-        for y in 0..wh {
-            for x in 0..(ww * scale).min(w) {
-                let k = ((y / scale) * ww + x / scale) * 3;
-                put(i * w + off + x, h + y, &wrist.rgb[k..]);
-            }
-        }
-    }
-    strip.save_png(path)
 }

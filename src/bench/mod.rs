@@ -6,6 +6,7 @@
 pub mod ablation;
 pub mod approach;
 pub mod imitation;
+pub mod observe;
 pub mod plan;
 pub mod reaching;
 pub mod units;

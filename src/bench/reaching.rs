@@ -15,14 +15,14 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use crate::bench::approach::{approach, ApproachOptions, Predictor};
+use crate::bench::approach::{approach, method_context, ApproachOptions, Predictor};
 use crate::bench::plan::{balance, deal_episodes, mine, Seeds, Shard};
 use crate::bench::units::{episode_unit, network, Code, Stored};
 use crate::bench::Hooks;
 use crate::cache::Cache;
 use crate::config::Config;
 use crate::error::{Error, Result};
-use crate::estimate::{Method, Pose2, Sigma3};
+use crate::estimate::{Method, Pose2};
 use crate::learn::train::Trained;
 use crate::sim::pose::{reach_error, vertical, xyz_yaw, yaw_of, Pose};
 use crate::sim::settings::TaskSpace;
@@ -251,10 +251,15 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
                         setup,
                         cfg,
                         &m.slug(),
+                        m.spec().code,
                         s,
                         p,
                         &[&fu],
-                        serde_json::json!({ "object": poses[p], "mc_samples": opts.mc_samples }),
+                        serde_json::json!({
+                            "object": poses[p],
+                            "mc_samples": opts.mc_samples,
+                            "method": { "name": m.name(), "sigma": m.uncertainty() },
+                        }),
                     );
                     let ep = cache.get_or_build(&unit, || {
                         if state.is_none() {
@@ -314,9 +319,7 @@ fn run_episode(cfg: &Config, job: &Job, mc_samples: usize, world: &mut World, ca
     let start = vertical(ts.center_x, ts.center_y, ts.start_height, start_yaw);
     world.teleport(&start)?;
     world.settle();
-    let v = trained.info.val;
-    let prior = Sigma3::new(v.rms_x.max(1e-4), v.rms_y.max(1e-4), v.rms_yaw.max(1e-4));
-    let mut est = job.method.build(prior);
+    let mut est = job.method.build_with(&method_context(&trained.info.val));
     est.reset();
     let tp = xyz_yaw(&truth);
     est.set_truth(Pose2::new(tp[0], tp[1], tp[3]));

@@ -52,8 +52,12 @@ pub const LEARN_CODE: &[&str] = &[
     "src/learn/train.rs",
     "src/learn/uncertainty.rs",
 ];
-/// Code that shapes episodes: the estimators, the approach, and the keys themselves.
-pub const EVAL_CODE: &[&str] = &["src/estimate/", "src/bench/approach.rs", "src/bench/units.rs"];
+/// Code that shapes every episode: the estimator trait and pose math, the approach, and the keys
+/// themselves. Each method's own files (its registry line's `code`) are added per episode, so
+/// editing one estimator reruns only its rows, and the registry file is in no key (adding a
+/// method builds only its episodes).
+pub const EVAL_CODE: &[&str] =
+    &["src/estimate/mod.rs", "src/estimate/pose.rs", "src/bench/approach.rs", "src/bench/units.rs"];
 
 /// The sha256 of source files, by path relative to the crate root.
 #[derive(Debug, Clone, Copy)]
@@ -187,12 +191,14 @@ pub fn episode_unit(
     setup: &dyn Setup,
     cfg: &Config,
     method: &str,
+    method_code: &[&str],
     seed: u64,
     pose: usize,
     nets: &[&Unit],
     what: serde_json::Value,
 ) -> Unit {
     let runner = format!("src/bench/{bench}.rs");
+    let own: Vec<String> = [setup.code(), vec![runner], method_code.iter().map(|s| s.to_string()).collect()].concat();
     let inputs = serde_json::json!({
         "bench": bench,
         "scene": setup.name(),
@@ -207,7 +213,7 @@ pub fn episode_unit(
         "camera": cfg.camera,
         "task_space": cfg.task_space,
         "what": what,
-        "code": code.fingerprint(&patterns(&[SIM_CODE, LEARN_CODE, EVAL_CODE], [setup.code(), vec![runner]].concat())),
+        "code": code.fingerprint(&patterns(&[SIM_CODE, LEARN_CODE, EVAL_CODE], own)),
     });
     Unit::new("episodes", &setup.name(), &format!("{method}-s{seed}-p{pose:03}"), inputs)
 }
@@ -450,7 +456,8 @@ mod tests {
         let e = dataset_unit(code, &setup, &cfg, Kind::E, 0);
         let f = network_unit(code, task, "f", &d, &cfg, 0);
         let g = network_unit(code, task, "g", &e, &cfg, 0);
-        let ep = episode_unit(code, "imitation", &setup, &cfg, "vs", 0, 0, &[&f, &g], serde_json::json!({}));
+        let vs = crate::estimate::Method::VisualServoing.spec().code;
+        let ep = episode_unit(code, "imitation", &setup, &cfg, "vs", vs, 0, 0, &[&f, &g], serde_json::json!({}));
         [d, e, f, g, ep].into_iter().map(|u| u.key).collect()
     }
 
@@ -460,6 +467,60 @@ mod tests {
             Code::built().files().iter().map(|&(p, h)| if p == path { (p, "edited") } else { (p, h) }).collect();
         assert!(v.iter().any(|(p, h)| *p == path && *h == "edited"), "{path} is not a source file");
         v
+    }
+
+    /// (slug, episode key) of every registered method on one pose of `task`, under `code`.
+    fn method_keys(code: Code, task: &str) -> Vec<(String, String)> {
+        let cfg = Config::default();
+        let t = crate::tasks::find(task).unwrap();
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("assets/demos/{task}.yaml"));
+        let demo = crate::tasks::demo::Demo::load(&path, Some(task), &cfg.world()).unwrap();
+        let setup = crate::tasks::setup::TaskSetup::new(t, demo, &path);
+        let f = network_unit(code, task, "f", &dataset_unit(code, &setup, &cfg, Kind::D, 0), &cfg, 0);
+        crate::estimate::Method::all()
+            .into_iter()
+            .map(|m| {
+                let u = episode_unit(
+                    code,
+                    "reaching",
+                    &setup,
+                    &cfg,
+                    &m.slug(),
+                    m.spec().code,
+                    0,
+                    0,
+                    &[&f],
+                    serde_json::json!({}),
+                );
+                (m.slug(), u.key)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn an_estimators_file_reruns_only_its_methods_and_the_registry_none() {
+        let built = method_keys(Code::built(), "lid");
+        let changed = |path: &str| -> Vec<String> {
+            let t = edited(path);
+            let after = method_keys(Code::from_table(&t), "lid");
+            built.iter().zip(&after).filter(|(a, b)| a.1 != b.1).map(|(a, _)| a.0.clone()).collect()
+        };
+        assert_eq!(changed("src/estimate/batch.rs"), ["batch-prior", "batch-dropout", "batch-predicted"]);
+        // Every file a registry line names reruns exactly the methods that name it.
+        for spec in crate::estimate::registry::REGISTRY {
+            for file in spec.code {
+                let want: Vec<String> = crate::estimate::registry::REGISTRY
+                    .iter()
+                    .filter(|m| m.code.contains(file))
+                    .map(|m| m.slug.to_string())
+                    .collect();
+                assert_eq!(changed(file), want, "{file}");
+            }
+        }
+        // A new registry line touches no other method's key: the registry is in no fingerprint.
+        assert!(changed("src/estimate/registry.rs").is_empty());
+        // The shared trait reruns every method.
+        assert_eq!(changed("src/estimate/mod.rs").len(), built.len());
     }
 
     #[test]

@@ -10,7 +10,9 @@ use std::sync::Arc;
 
 use mujoco_rs::prelude::*;
 
+use crate::bench::observe::{EpisodeObserver, EpisodePhase};
 use crate::error::{Error, Result};
+use crate::sim::camera::Image;
 use crate::sim::world::RECORDED_STATE;
 use crate::sim::{Camera, World};
 
@@ -310,4 +312,93 @@ mod tests {
         assert_eq!(errs.len(), graded.len());
         assert!(errs[0].0 < 8.0 && errs.iter().all(|&(mean, _)| mean <= errs[0].0 + 0.5), "{errs:?}");
     }
+}
+
+/// The `--record` observer of one episode: a PNG strip (third-person view above the wrist view at
+/// each key moment) and, from the states the world records meanwhile, a GIF, both at `stem`.
+/// Its third-person camera is made once per worker and lent to each episode.
+pub struct Recorder<'a> {
+    stem: std::path::PathBuf,
+    third: &'a mut Camera,
+    frames: Vec<(String, Image, Image)>,
+    phases: Vec<Phase>,
+}
+
+impl<'a> Recorder<'a> {
+    /// Records into `stem.png` and `stem.gif` with the third-person camera `third`.
+    pub fn new(stem: std::path::PathBuf, third: &'a mut Camera) -> Self {
+        Recorder { stem, third, frames: Vec::new(), phases: Vec::new() }
+    }
+
+    /// The third-person camera a worker lends its recorders.
+    pub fn camera(world: &World) -> Result<Camera> {
+        Camera::scene(world.model(), &world.arm, THIRD.0, THIRD.1)
+    }
+
+    fn snap(&mut self, world: &mut World, wrist: &mut Camera, label: &str) -> Result<()> {
+        self.frames.push((label.to_string(), self.third.render(&mut world.data)?, wrist.render(&mut world.data)?));
+        Ok(())
+    }
+}
+
+impl EpisodeObserver for Recorder<'_> {
+    fn begin(&mut self, world: &mut World) -> Result<()> {
+        world.start_recording(every(world));
+        self.phases.push(Phase { from: 0, colour: APPROACH });
+        Ok(())
+    }
+
+    fn moment(&mut self, world: &mut World, wrist: &mut Camera, label: &str) -> Result<()> {
+        self.snap(world, wrist, label)
+    }
+
+    fn phase(&mut self, world: &World, phase: EpisodePhase) {
+        let colour = match phase {
+            EpisodePhase::Approach => APPROACH,
+            EpisodePhase::Correction => CORRECTION,
+            EpisodePhase::Replay => REPLAY,
+        };
+        if phase != EpisodePhase::Approach {
+            self.phases.push(Phase { from: world.recorded(), colour });
+        }
+    }
+
+    fn end(&mut self, world: &mut World, wrist: &mut Camera, success: bool) -> Result<()> {
+        let recording = world.stop_recording();
+        self.snap(world, wrist, if success { "success" } else { "failure" })?;
+        save_strip(&self.stem.with_extension("png"), &self.frames)?;
+        write_gif(&self.stem.with_extension("gif"), world.model(), self.third, wrist, &recording.states, &self.phases)?;
+        Ok(())
+    }
+}
+
+/// A PNG strip: one column per key moment, the third-person view above the wrist view.
+fn save_strip(path: &Path, frames: &[(String, Image, Image)]) -> Result<()> {
+    let Some((_, first_third, first_wrist)) = frames.first() else { return Ok(()) };
+    let (w, h) = (first_third.width, first_third.height);
+    let scale = (h / first_wrist.height).max(1);
+    let wh = first_wrist.height * scale;
+    let width = w * frames.len();
+    let mut strip = Image { width, height: h + wh, rgb: vec![0; width * (h + wh) * 3] };
+    let mut put = |x: usize, y: usize, px: &[u8]| {
+        let k = (y * width + x) * 3;
+        strip.rgb[k..k + 3].copy_from_slice(&px[..3]);
+    };
+    for (i, (_, third, wrist)) in frames.iter().enumerate() {
+        for y in 0..h {
+            for x in 0..w {
+                let k = (y * w + x) * 3;
+                put(i * w + x, y, &third.rgb[k..]);
+            }
+        }
+        let ww = wrist.width;
+        let off = w.saturating_sub(ww * scale) / 2;
+        for y in 0..wh {
+            for x in 0..(ww * scale).min(w) {
+                let k = ((y / scale) * ww + x / scale) * 3;
+                put(i * w + off + x, h + y, &wrist.rgb[k..]);
+            }
+        }
+    }
+    strip.save_png(path)
 }

@@ -299,8 +299,11 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Resul
     };
     let methods = match &a.methods {
         Some(m) => m.iter().map(|n| Method::from_name(n)).collect::<Result<Vec<_>, _>>()?,
-        None => Method::all().to_vec(),
+        None => Method::all(),
     };
+    if let Some(dup) = methods.iter().enumerate().find(|(i, m)| methods[..*i].contains(m)).map(|(_, m)| m) {
+        anyhow::bail!("--methods lists {} ({}) twice; give each method once", dup.name(), dup.slug());
+    }
     let opts = ReachingOptions {
         objects,
         object_files: a.object_files.clone(),

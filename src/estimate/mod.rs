@@ -1,8 +1,9 @@
 //! Bottleneck estimators: how a stream of per-image predictions (and their uncertainty) becomes
 //! the pose the arm moves toward. Pure math on nalgebra; no MuJoCo.
 //!
-//! The eleven methods of the paper's Table I, each an [`Estimator`] named exactly as in the
-//! table and listed by [`Method`]:
+//! The eleven methods of the paper's Table I and this harness's own, each an [`Estimator`] with
+//! one line in [`registry::REGISTRY`] (a new method is one file plus that line), named by
+//! [`Method`]:
 //!
 //! | [`Method`] | type | σ it needs per image |
 //! | --- | --- | --- |
@@ -29,6 +30,7 @@
 pub mod batch;
 pub mod filter;
 pub mod pose;
+pub mod registry;
 pub mod simple;
 pub mod stats;
 
@@ -45,7 +47,7 @@ use std::str::FromStr;
 /// Errors of this module.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum EstimateError {
-    /// A method name that is none of Table I's eleven.
+    /// A method name that is none of the registered ones.
     #[error("unknown estimation method {0:?} (expected one of: {names})", names = Method::all().iter().map(|m| m.name()).collect::<Vec<_>>().join(", "))]
     UnknownMethod(String),
 }
@@ -126,114 +128,111 @@ pub trait Estimator {
     }
 }
 
-/// The eleven methods of Table I, in the table's order.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum Method {
-    /// "Oracle"
-    Oracle,
-    /// "First Image"
-    FirstImage,
-    /// "Best Image (Dropout)"
-    BestImageDropout,
-    /// "Best Image (Predicted)"
-    BestImagePredicted,
-    /// "Visual Servoing"
-    VisualServoing,
-    /// "Batch (Prior)"
-    BatchPrior,
-    /// "Batch (Dropout)"
-    BatchDropout,
-    /// "Batch (Predicted)"
-    BatchPredicted,
-    /// "Filtering (Prior)"
-    FilteringPrior,
-    /// "Filtering (Dropout)"
-    FilteringDropout,
-    /// "Filtering (Predicted)"
-    FilteringPredicted,
-}
+/// A bottleneck estimation method: an entry of [`registry::REGISTRY`] (the paper's eleven in
+/// Table I's order, then this harness's own). Compared, hashed and serialised by its slug.
+#[derive(Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Method(u16);
 
+#[allow(non_upper_case_globals)]
 impl Method {
-    /// All eleven, in Table I's order.
-    pub const fn all() -> [Method; 11] {
-        use Method::*;
-        [
-            Oracle,
-            FirstImage,
-            BestImageDropout,
-            BestImagePredicted,
-            VisualServoing,
-            BatchPrior,
-            BatchDropout,
-            BatchPredicted,
-            FilteringPrior,
-            FilteringDropout,
-            FilteringPredicted,
-        ]
+    /// "Oracle"
+    pub const Oracle: Method = Method(0);
+    /// "First Image"
+    pub const FirstImage: Method = Method(1);
+    /// "Best Image (Dropout)"
+    pub const BestImageDropout: Method = Method(2);
+    /// "Best Image (Predicted)"
+    pub const BestImagePredicted: Method = Method(3);
+    /// "Visual Servoing"
+    pub const VisualServoing: Method = Method(4);
+    /// "Batch (Prior)"
+    pub const BatchPrior: Method = Method(5);
+    /// "Batch (Dropout)"
+    pub const BatchDropout: Method = Method(6);
+    /// "Batch (Predicted)"
+    pub const BatchPredicted: Method = Method(7);
+    /// "Filtering (Prior)"
+    pub const FilteringPrior: Method = Method(8);
+    /// "Filtering (Dropout)"
+    pub const FilteringDropout: Method = Method(9);
+    /// "Filtering (Predicted)"
+    pub const FilteringPredicted: Method = Method(10);
+
+    /// Every registered method, in table order.
+    pub fn all() -> Vec<Method> {
+        (0..registry::REGISTRY.len() as u16).map(Method).collect()
     }
 
-    /// The exact Table I name.
-    pub const fn name(self) -> &'static str {
-        match self {
-            Method::Oracle => "Oracle",
-            Method::FirstImage => "First Image",
-            Method::BestImageDropout => "Best Image (Dropout)",
-            Method::BestImagePredicted => "Best Image (Predicted)",
-            Method::VisualServoing => "Visual Servoing",
-            Method::BatchPrior => "Batch (Prior)",
-            Method::BatchDropout => "Batch (Dropout)",
-            Method::BatchPredicted => "Batch (Predicted)",
-            Method::FilteringPrior => "Filtering (Prior)",
-            Method::FilteringDropout => "Filtering (Dropout)",
-            Method::FilteringPredicted => "Filtering (Predicted)",
-        }
+    /// The paper's eleven methods of Table I, in its order.
+    pub fn paper() -> Vec<Method> {
+        Method::all().into_iter().filter(|m| m.spec().paper).collect()
     }
 
-    /// A kebab-case identifier for files and command lines, e.g. "filtering-prior".
+    /// Its registry entry.
+    pub fn spec(self) -> &'static registry::MethodSpec {
+        &registry::REGISTRY[self.0 as usize]
+    }
+
+    /// The display name (the paper's, for its rows).
+    pub fn name(self) -> &'static str {
+        self.spec().name
+    }
+
+    /// The identifier for files, command lines, keys and random streams, e.g. "filtering-prior".
     pub fn slug(self) -> String {
-        normalise(self.name()).replace(' ', "-")
+        self.spec().slug.to_string()
     }
 
-    /// Parses a Table I name, case-insensitively, also in kebab/snake/space forms:
-    /// "Filtering (Prior)", "filtering-prior", "FILTERING_PRIOR", "filtering prior".
+    /// Parses a name or slug, case-insensitively, also in kebab/snake/space forms:
+    /// "Filtering (Prior)", "filtering-prior", "FILTERING_PRIOR", "filtering prior" (and the old
+    /// enum spelling "FilteringPrior", which committed result files hold).
     pub fn from_name(s: &str) -> Result<Method, EstimateError> {
         let key = normalise(s);
+        let squashed = key.replace(' ', "");
         Method::all()
             .into_iter()
-            .find(|m| normalise(m.name()) == key)
+            .find(|m| {
+                normalise(m.name()) == key
+                    || normalise(m.spec().slug) == key
+                    || normalise(m.name()).replace(' ', "") == squashed
+            })
             .ok_or_else(|| EstimateError::UnknownMethod(s.to_string()))
     }
 
     /// The uncertainty source the method uses, if any.
-    pub const fn uncertainty(self) -> Option<Uncertainty> {
-        match self {
-            Method::Oracle | Method::FirstImage | Method::VisualServoing => None,
-            Method::BatchPrior | Method::FilteringPrior => Some(Uncertainty::Prior),
-            Method::BestImageDropout | Method::BatchDropout | Method::FilteringDropout => Some(Uncertainty::Dropout),
-            Method::BestImagePredicted | Method::BatchPredicted | Method::FilteringPredicted => {
-                Some(Uncertainty::Predicted)
-            }
-        }
+    pub fn uncertainty(self) -> Option<Uncertainty> {
+        self.spec().sigma
     }
 
-    /// A fresh estimator for this method. `prior_sigma` is f's validation error per dimension
-    /// (σx, σy in m, σθ in rad): the Prior σ, the filter's σ̄_0, Best Image's normaliser, and the
-    /// fallback for a missing per-image σ. The Oracle starts without a truth: call
-    /// [`Estimator::set_truth`] each episode.
+    /// A fresh estimator for this method from f's validation errors. The Oracle starts without
+    /// a truth: call [`Estimator::set_truth`] each episode.
+    pub fn build_with(self, ctx: &registry::Context) -> Box<dyn Estimator + Send> {
+        (self.spec().build)(ctx)
+    }
+
+    /// [`Method::build_with`] from the Prior σ alone (`prior_sigma`: f's validation error per
+    /// dimension, σx, σy in m, σθ in rad); methods that need more fall back to it.
     pub fn build(self, prior_sigma: Sigma3) -> Box<dyn Estimator + Send> {
-        match self {
-            Method::Oracle => Box::new(Oracle::without_truth()),
-            Method::FirstImage => Box::new(FirstImage::new()),
-            Method::BestImageDropout => Box::new(BestImage::new(Uncertainty::Dropout, prior_sigma)),
-            Method::BestImagePredicted => Box::new(BestImage::new(Uncertainty::Predicted, prior_sigma)),
-            Method::VisualServoing => Box::new(VisualServoing::new()),
-            Method::BatchPrior => Box::new(Batch::new(Uncertainty::Prior, prior_sigma)),
-            Method::BatchDropout => Box::new(Batch::new(Uncertainty::Dropout, prior_sigma)),
-            Method::BatchPredicted => Box::new(Batch::new(Uncertainty::Predicted, prior_sigma)),
-            Method::FilteringPrior => Box::new(Filtering::new(Uncertainty::Prior, prior_sigma)),
-            Method::FilteringDropout => Box::new(Filtering::new(Uncertainty::Dropout, prior_sigma)),
-            Method::FilteringPredicted => Box::new(Filtering::new(Uncertainty::Predicted, prior_sigma)),
-        }
+        self.build_with(&registry::Context::prior_only(prior_sigma))
+    }
+}
+
+impl fmt::Debug for Method {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "Method({})", self.spec().slug)
+    }
+}
+
+impl Serialize for Method {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.spec().slug)
+    }
+}
+
+impl<'de> Deserialize<'de> for Method {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let s = String::deserialize(d)?;
+        Method::from_name(&s).map_err(serde::de::Error::custom)
     }
 }
 
@@ -280,8 +279,9 @@ mod tests {
             "Filtering (Dropout)",
             "Filtering (Predicted)",
         ];
-        let all = Method::all();
+        let all = Method::paper();
         assert_eq!(all.len(), 11);
+        assert_eq!(Method::all()[..11], all[..]);
         for (m, name) in all.iter().zip(expected) {
             assert_eq!(m.name(), name);
             assert_eq!(m.build(PRIOR).name(), name);
@@ -304,6 +304,7 @@ mod tests {
         let err = Method::from_name("kalman").unwrap_err();
         assert!(err.to_string().contains("Filtering (Prior)"));
         assert_eq!(Method::from_name("filtering"), Err(EstimateError::UnknownMethod("filtering".into())));
+        assert_eq!(Method::from_name("FilteringPrior"), Ok(Method::FilteringPrior));
     }
 
     #[test]
@@ -328,6 +329,7 @@ mod tests {
         let truth = Pose2::new(0.1, 0.0, 0.0);
         for m in Method::all() {
             let mut e = m.build(PRIOR);
+            assert_eq!(e.name(), m.name());
             e.set_truth(truth);
             for i in 0..5 {
                 let q = Prediction::with_sigma(Pose2::new(0.1 + 0.001 * i as f64, 0.0, 0.0), PRIOR);

@@ -108,17 +108,25 @@ pub struct Prediction {
     pub pose: Pose2,
     /// Per-image σ from MC Dropout or the σ-regressor; `None` when not computed.
     pub sigma: Option<Sigma3>,
+    /// Height of the camera's tcp above the bottleneck when the image was taken, m (`None` when
+    /// the caller does not know it).
+    pub height: Option<f64>,
 }
 
 impl Prediction {
     /// A prediction without per-image uncertainty.
     pub const fn new(pose: Pose2) -> Self {
-        Self { pose, sigma: None }
+        Self { pose, sigma: None, height: None }
     }
 
     /// A prediction with its per-image uncertainty.
     pub const fn with_sigma(pose: Pose2, sigma: Sigma3) -> Self {
-        Self { pose, sigma: Some(sigma) }
+        Self { pose, sigma: Some(sigma), height: None }
+    }
+
+    /// The same prediction, taken `height` m above the bottleneck.
+    pub const fn at_height(self, height: f64) -> Self {
+        Self { height: Some(height), ..self }
     }
 }
 

@@ -35,8 +35,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::conv::{conv_trunk, linear};
 pub use super::adam::{Adam, AdamConfig};
+use super::conv::{conv_trunk, linear};
 use crate::sim::camera::Channels;
 
 /// Side of the square input image, in pixels.

@@ -119,6 +119,39 @@ pub struct ValErrors {
     /// RMS error (x m, y m, yaw rad) over the validation samples within 10 cm above the
     /// bottleneck height, where the approach ends (all samples for E).
     pub near_rms: [f64; 3],
+    /// The validation errors binned by height above the bottleneck, [`HEIGHT_BIN`] apart from
+    /// 0 (the last bin holds everything above; empty bins have `n == 0`). Networks trained
+    /// before this was measured read back all zeros.
+    #[serde(default)]
+    pub by_height: [HeightBin; HEIGHT_BINS],
+}
+
+/// Width of a height bin of [`ValErrors::by_height`], m.
+pub const HEIGHT_BIN: f64 = 0.05;
+/// Number of height bins (0–5 cm, …, 35 cm and above).
+pub const HEIGHT_BINS: usize = 8;
+
+/// f's validation errors in one band of heights above the bottleneck.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
+pub struct HeightBin {
+    /// Validation samples in the band.
+    pub n: usize,
+    /// Their RMS error: x m, y m, yaw rad.
+    pub rms: [f64; 3],
+}
+
+impl ValErrors {
+    /// The height bins that hold samples, as (upper edge m, RMS error x, y, yaw), ascending; the
+    /// last is open above. Empty for a network trained before the bins were measured.
+    pub fn height_sigmas(&self) -> Vec<(f64, [f64; 3])> {
+        let filled: Vec<(usize, &HeightBin)> = self.by_height.iter().enumerate().filter(|(_, b)| b.n > 0).collect();
+        let last = filled.len().saturating_sub(1);
+        filled
+            .iter()
+            .enumerate()
+            .map(|(j, (i, b))| (if j == last { f64::INFINITY } else { (*i as f64 + 1.0) * HEIGHT_BIN }, b.rms))
+            .collect()
+    }
 }
 
 /// What `model.json` holds.
@@ -249,6 +282,21 @@ pub fn val_errors(ds: &Dataset, idx: &[usize], pred: &[[f64; 3]]) -> ValErrors {
     ];
     let var =
         idx.iter().map(|&i| (ds.samples[i].x - mx).powi(2) + (ds.samples[i].y - my).powi(2)).sum::<f64>() / (2.0 * n);
+    let mut by_height = [HeightBin::default(); HEIGHT_BINS];
+    let mut sums = [[0.0f64; 3]; HEIGHT_BINS];
+    for (&i, p) in idx.iter().zip(pred) {
+        let s = &ds.samples[i];
+        let bin = ((s.dz.max(0.0) / HEIGHT_BIN) as usize).min(HEIGHT_BINS - 1);
+        by_height[bin].n += 1;
+        sums[bin][0] += (p[0] - s.x).powi(2);
+        sums[bin][1] += (p[1] - s.y).powi(2);
+        sums[bin][2] += wrap(p[2] - s.yaw).powi(2);
+    }
+    for (b, s) in by_height.iter_mut().zip(sums) {
+        if b.n > 0 {
+            b.rms = s.map(|v| (v / b.n as f64).sqrt());
+        }
+    }
     ValErrors {
         rms_x: (sx / n).sqrt(),
         rms_y: (sy / n).sqrt(),
@@ -260,6 +308,7 @@ pub fn val_errors(ds: &Dataset, idx: &[usize], pred: &[[f64; 3]]) -> ValErrors {
         label_std_pos: var.sqrt(),
         n: idx.len(),
         near_rms,
+        by_height,
     }
 }
 

@@ -80,8 +80,9 @@ pub struct Equivalence {
 
 fn read_run(path: &Path) -> Result<(Vec<Episode>, String, String)> {
     let bytes = std::fs::read(path).map_err(Error::io("reading", path))?;
-    let v: serde_json::Value = serde_json::from_slice(&bytes)
-        .map_err(|e| Error::Invalid(format!("{} is not JSON ({e}); give a bench reaching result's .json", path.display())))?;
+    let v: serde_json::Value = serde_json::from_slice(&bytes).map_err(|e| {
+        Error::Invalid(format!("{} is not JSON ({e}); give a bench reaching result's .json", path.display()))
+    })?;
     let command = v.pointer("/provenance/command").and_then(|c| c.as_str()).unwrap_or("").to_string();
     if !command.split_whitespace().any(|w| w == "reaching") {
         return Err(Error::Invalid(format!(
@@ -229,7 +230,11 @@ impl Equivalence {
                 format!("{:.2}", x.old_mean),
                 format!("{:.2}", x.new_mean),
                 format!("{:+.2} [{:+.2}, {:+.2}]", x.difference, x.interval.0, x.interval.1),
-                if x.equivalent { format!("equivalent (±{})", x.margin) } else { format!("not shown (±{})", x.margin) },
+                if x.equivalent {
+                    format!("equivalent (±{})", x.margin)
+                } else {
+                    format!("not shown (±{})", x.margin)
+                },
                 format!("{:.0} %", 100.0 * x.identical_share),
             ]);
         }

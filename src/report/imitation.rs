@@ -8,6 +8,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use crate::bench::imitation::ImMethod;
 use crate::bench::imitation::{Episode, ImitationRun, NetErrors};
 use crate::error::Result;
 use crate::estimate::wilson95;
@@ -249,6 +250,23 @@ pub fn findings(rows: &[MethodRow], paper: &[PaperRow], run: &ImitationRun) -> V
         ),
         vec![lowers(vsc_n), lowers(fic_n)],
     ));
+    // Rows of methods that are not the paper's (two per method: without and with g): each
+    // against Visual Servoing and Filtering at the same correction, with the same tests.
+    for own in &run.methods {
+        if own.base.spec().paper || own.corrected {
+            continue;
+        }
+        let (n, nc) = (own.name(), ImMethod { corrected: true, ..*own }.name());
+        let (Some(a), Some(ac)) = (avg(&n), avg(&nc)) else { continue };
+        out.push(finding(
+            &format!("Not the paper's: {n} beats Visual Servoing and Filtering (without and with the correction)"),
+            format!(
+                "average success: {n} {a:.1} % (Visual Servoing {vs:.1} %, Filtering {fi:.1} %); {nc} {ac:.1} % (Visual \
+                 Servoing + Correction {vsc:.1} %, Filtering + Correction {fic:.1} %)"
+            ),
+            vec![cmp(vs_n, &n), cmp(fi_n, &n), cmp(vsc_n, &nc), cmp(fic_n, &nc)],
+        ));
+    }
     out
 }
 
@@ -266,7 +284,7 @@ fn paper_rows(table: &PaperTable<ImitationRow>, tasks: &[String]) -> Vec<PaperRo
 
 /// The report of a run.
 pub fn report(run: &ImitationRun, provenance: Provenance) -> Result<ImitationReport> {
-    let names: Vec<&str> = run.methods.iter().map(|m| m.name()).collect();
+    let names: Vec<String> = run.methods.iter().map(|m| m.name()).collect();
     let rows: Vec<MethodRow> = names.iter().map(|n| method_row(n, &run.episodes, &run.tasks, &run.seeds)).collect();
     let paper = paper_rows(&paper::table2()?, &run.tasks);
     let findings = findings(&rows, &paper, run);
@@ -507,7 +525,7 @@ pub fn record_index(run: &ImitationRun, provenance: &Provenance) -> String {
     s.push_str("| task | method | seed | pose | result | error at h (mm) | video | strip |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n");
     for e in &run.episodes {
         let Some(m) = run.methods.iter().find(|m| m.name() == e.method) else { continue };
-        let stem = crate::bench::video::episode_stem(Path::new(""), &e.task, m.slug(), e.seed, e.pose);
+        let stem = crate::bench::video::episode_stem(Path::new(""), &e.task, &m.slug(), e.seed, e.pose);
         let stem = stem.to_string_lossy();
         s.push_str(&format!(
             "| {} | {} | {} | {} | {} | {:.1} | [gif]({stem}.gif) | [png]({stem}.png) |\n",

@@ -297,6 +297,27 @@ pub fn findings(rows: &[MethodRow], paper: &[PaperRow], run: &ReachingRun) -> Ve
             parts,
         ));
     }
+    // Methods of the registry that are not the paper's: each against Visual Servoing and
+    // Filtering (Prior), the paper's two poles, with the same paired tests.
+    for r in rows {
+        let own = crate::estimate::Method::from_name(&r.name).is_ok_and(|m| !m.spec().paper);
+        let (Some(vs), Some(fp), true) = (get("Visual Servoing"), get("Filtering (Prior)"), own) else { continue };
+        let mut parts = Vec::new();
+        for a in ["Visual Servoing", "Filtering (Prior)"] {
+            for pos in [true, false] {
+                parts.push(compare(run, a, &r.name, pos, Claim::Lower));
+            }
+        }
+        out.push(finding(
+            &format!("Not the paper's: {} beats Visual Servoing and Filtering (Prior)", r.name),
+            format!(
+                "mean position / orientation error: {} {:.1} mm / {:.1}°, Visual Servoing {:.1} mm / {:.1}°, Filtering \
+                 (Prior) {:.1} mm / {:.1}°",
+                r.name, r.pos_mm.mean, r.ori_deg.mean, vs.0, vs.1, fp.0, fp.1
+            ),
+            parts,
+        ));
+    }
     out
 }
 

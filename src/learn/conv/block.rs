@@ -8,11 +8,11 @@ use candle_core::{bail, CpuStorage, CustomOp3, DType, Layout, Result, Shape, Ten
 use rayon::prelude::*;
 
 use super::{cpu_slice, with_cpu_data};
+use crate::learn::kernels::batch_chunks;
 use crate::learn::kernels::buffers::{alloc_f32, with_scratch};
 use crate::learn::kernels::gemm::sgemm;
 use crate::learn::kernels::im2col::{col2im, im2col};
 use crate::learn::kernels::pool::{bias_act_pool, relu0, unpool_grad};
-use crate::learn::kernels::batch_chunks;
 
 /// Aim for at least this many im2col rows per gemm call (small layers group several images).
 pub(super) const ROWS_PER_GEMM: usize = 1024;
@@ -47,8 +47,6 @@ pub fn conv3x3_block_no_grad(x: &Tensor, weight: &Tensor, bias: &Tensor, opts: B
     let op = ConvBlockOp::new(x, weight, bias, opts, false)?;
     x.contiguous()?.apply_op3_no_bwd(&weight.contiguous()?, &bias.contiguous()?, &op)
 }
-
-
 
 // ---------------------------------------------------------------------------------------------
 // The fused conv block op
@@ -383,7 +381,6 @@ impl ConvBlockOp {
     }
 }
 
-
 impl CustomOp3 for ConvBlockOp {
     fn name(&self) -> &'static str {
         "c2f-conv3x3-block"
@@ -440,4 +437,3 @@ impl CustomOp3 for ConvBlockOp {
         Ok((dx, Some(dw), Some(db)))
     }
 }
-

@@ -135,4 +135,3 @@ impl CustomOp3 for LinearOp {
         Ok((dx, Some(Tensor::from_vec(dw, arg2.shape(), dev)?), Some(Tensor::from_vec(db, arg3.shape(), dev)?)))
     }
 }
-

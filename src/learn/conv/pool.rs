@@ -64,4 +64,3 @@ impl CustomOp1 for PoolOp {
         Ok(Some(Tensor::from_vec(dx, arg.shape(), arg.device())?))
     }
 }
-

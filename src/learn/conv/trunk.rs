@@ -41,8 +41,6 @@ pub fn conv_trunk(x: &Tensor, layers: &[(Tensor, Tensor)], grad: bool) -> Result
     }
 }
 
-
-
 /// What the trunk's forward pass keeps for its backward pass.
 struct TrunkSaved {
     /// Output of every block but the last (the last is the op's result).
@@ -316,4 +314,3 @@ impl CustomOp2 for TrunkOp {
         Ok((dx, Some(Tensor::from_vec(dp, arg2.shape(), dev)?)))
     }
 }
-

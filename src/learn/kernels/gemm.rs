@@ -16,9 +16,9 @@ use std::cell::RefCell;
 
 use rayon::prelude::*;
 
+use super::simd::{level, Level, Scalar, Vector};
 #[cfg(target_arch = "x86_64")]
 use super::simd::{Avx2, Avx512};
-use super::simd::{level, Level, Scalar, Vector};
 
 /// Largest tile (MR × NV·LANES floats) of any path: 24 × 16 = 12 × 32 = 8 × 48 = 6 × 64.
 const MAX_TILE: usize = 384;

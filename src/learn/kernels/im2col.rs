@@ -111,7 +111,6 @@ fn col2im_c<const C: usize>(dcol: &[f32], h: usize, w: usize, cin: usize, dx: &m
     }
 }
 
-
 multiversioned!(
     /// See [`im2col_impl`] (the doc above it): NHWC images → im2col rows.
     pub(crate) fn im2col = im2col_impl(imgs: &[f32], h: usize, w: usize, cin: usize, col: &mut [f32])

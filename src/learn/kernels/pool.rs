@@ -195,7 +195,6 @@ fn unpool_lanes<const N: usize>(g: &[f32], res: &[f32], arg: &[u8], relu: bool, 
     }
 }
 
-
 multiversioned!(
     /// See [`bias_act_pool_impl`]: bias, activation and 2×2 max-pool with argmax.
     #[allow(clippy::too_many_arguments)]

@@ -1,0 +1,80 @@
+//! `c2f report RESULT.json`: a finished run's files written again from its `.json` with this
+//! commit's layout (nothing simulated or trained).
+
+use std::path::Path;
+
+use super::{ablation, imitation, reaching, Rendered};
+use crate::error::{Error, Result};
+
+/// Which bench wrote a result file, from its provenance's command line.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ResultKind {
+    /// `bench imitation` (Table II).
+    Imitation,
+    /// `bench reaching` (Table I).
+    Reaching,
+    /// `bench ablation`.
+    Ablation,
+}
+
+impl ResultKind {
+    /// The bench named after `bench` or `merge` in a provenance's command line.
+    pub fn of_command(command: &str) -> Option<ResultKind> {
+        let words: Vec<&str> = command.split_whitespace().collect();
+        let at = words.iter().position(|w| *w == "bench" || *w == "merge")?;
+        match *words.get(at + 1)? {
+            "imitation" => Some(ResultKind::Imitation),
+            "reaching" => Some(ResultKind::Reaching),
+            "ablation" => Some(ResultKind::Ablation),
+            _ => None,
+        }
+    }
+}
+
+/// `c2f report`: writes a finished run's files (`.md`, `.csv`, `.tex`, `.png` and the `.json`
+/// itself) again from its `.json` into `out`, under the JSON's file stem, with `rendered`
+/// recorded in the provenance: nothing is simulated or trained. Returns the kind and the stem.
+pub fn rerender(json: &Path, out: &Path, rendered: Rendered) -> Result<(ResultKind, String)> {
+    let bytes = std::fs::read(json).map_err(Error::io("reading", json))?;
+    let mut value: serde_json::Value = serde_json::from_slice(&bytes)
+        .map_err(|e| Error::Invalid(format!("{} is not JSON ({e}); give a result's .json", json.display())))?;
+    let command = value.pointer("/provenance/command").and_then(|c| c.as_str()).ok_or_else(|| {
+        Error::Invalid(format!(
+            "{} has no provenance.command: not a result file of c2f's benches (results/*.json)",
+            json.display()
+        ))
+    })?;
+    let kind = ResultKind::of_command(command).ok_or_else(|| {
+        Error::Invalid(format!(
+            "{}: its command `{command}` is none of bench imitation, reaching or ablation",
+            json.display()
+        ))
+    })?;
+    let stem = json
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .filter(|s| !s.is_empty())
+        .ok_or_else(|| Error::Invalid(format!("{}: no usable file name", json.display())))?
+        .to_string();
+    let decode = |what: &str, e: serde_json::Error| {
+        Error::Invalid(format!(
+            "{} does not read as a {what} result ({e}); it was written by a c2f too different from this one",
+            json.display()
+        ))
+    };
+    std::fs::create_dir_all(out).map_err(Error::io("creating", out))?;
+    value["provenance"]["rendered"] =
+        serde_json::to_value(&rendered).map_err(|e| Error::Invalid(format!("encoding the rendering: {e}")))?;
+    match kind {
+        ResultKind::Imitation => {
+            imitation::write(&serde_json::from_value(value).map_err(|e| decode("bench imitation", e))?, out, &stem)?
+        }
+        ResultKind::Reaching => {
+            reaching::write(&serde_json::from_value(value).map_err(|e| decode("bench reaching", e))?, out, &stem)?
+        }
+        ResultKind::Ablation => {
+            ablation::write(&serde_json::from_value(value).map_err(|e| decode("bench ablation", e))?, out, &stem)?
+        }
+    }
+    Ok((kind, stem))
+}
