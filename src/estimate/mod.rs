@@ -29,6 +29,7 @@
 
 pub mod batch;
 pub mod filter;
+pub mod height;
 pub mod pose;
 pub mod registry;
 pub mod simple;

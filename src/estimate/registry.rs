@@ -76,6 +76,14 @@ pub const REGISTRY: &[MethodSpec] = &[
     m("filtering-prior", "Filtering (Prior)", Some(Pr), true, FILTER, |c| Box::new(Filtering::new(Pr, c.prior))),
     m("filtering-dropout", "Filtering (Dropout)", Some(D), true, FILTER, |c| Box::new(Filtering::new(D, c.prior))),
     m("filtering-predicted", "Filtering (Predicted)", Some(P), true, FILTER, |c| Box::new(Filtering::new(P, c.prior))),
+    m(
+        "filtering-height",
+        "Filtering (Height)",
+        Some(Pr),
+        false,
+        &["src/estimate/height.rs", "src/estimate/filter.rs"],
+        |c| Box::new(super::height::HeightFiltering::new(c)),
+    ),
 ];
 
 #[cfg(test)]
