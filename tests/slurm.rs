@@ -1,6 +1,7 @@
 //! The Slurm job-array scripts (`scripts/slurm/`) end to end against a stand-in `sbatch` that
 //! runs the array's tasks as parallel processes and the dependent merge job after them: the
-//! shards fill one cache and the merge writes the table.
+//! shards fill one cache and the merge writes the table. The shards run on one thread each (as
+//! `--cpus-per-task=1` nodes would), and the merged table equals a plain 2-thread run's.
 
 use std::path::Path;
 use std::process::Command;
@@ -52,6 +53,7 @@ fn slurm_array_then_merge_writes_the_table() {
         .env("C2F_OUT", &out)
         .env("C2F_BIN", env!("CARGO_BIN_EXE_c2f"))
         .env("FAKE_SBATCH_LOG", &log)
+        .env("SLURM_CPUS_PER_TASK", "1")
         .output()
         .unwrap();
     let jobs = std::fs::read_to_string(&log).unwrap_or_default();
@@ -65,6 +67,20 @@ fn slurm_array_then_merge_writes_the_table() {
     assert!(jobs.contains("shard.sbatch") && jobs.contains("merge.sbatch"), "{jobs}");
     assert_eq!(output.lines().filter(|l| l.starts_with("shard ")).count(), 2, "two shards ran: {output}");
     let j: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("imitation.json")).unwrap()).unwrap();
-    assert_eq!(j["episodes"].as_array().unwrap().len(), 3 * 5);
+    assert_eq!(j["episodes"].as_array().unwrap().len(), 3 * c2f::bench::imitation::ImMethod::all().len());
     assert_eq!(j["provenance"]["units_built"], 0, "the merge built units: {output}");
+    // The same run in one process on 2 threads, from a cold cache: the same episodes, bit for bit
+    // (the networks do not depend on the thread count).
+    let (cache2, out2) = (dir.path().join("cache2"), dir.path().join("out2"));
+    let o = Command::new(env!("CARGO_BIN_EXE_c2f"))
+        .args(["bench", "imitation", "--tasks", "lid", "--quick", "--seed", "4", "--out"])
+        .arg(&out2)
+        .arg("--cache")
+        .arg(&cache2)
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j2: serde_json::Value = serde_json::from_slice(&std::fs::read(out2.join("imitation.json")).unwrap()).unwrap();
+    assert_eq!(j["episodes"], j2["episodes"], "1-thread shards and a 2-thread run drew different episodes");
 }
