@@ -9,6 +9,9 @@ use crate::error::{Error, Result};
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Seeds(pub Vec<u64>);
 
+/// The most training seeds one run takes (each is a full table's collection and training).
+pub const MAX_SEEDS: usize = 100;
+
 impl Seeds {
     /// Parses `--seeds`: a count `N` (seeds `base`, `base+1`, …, `base+N−1`) or a list `0,3,7`.
     /// Duplicates and an empty list are errors.
@@ -26,8 +29,20 @@ impl Seeds {
             if n == 0 {
                 return Err(bad("at least one seed is needed".into()));
             }
-            (0..n).map(|i| base.wrapping_add(i)).collect()
+            if n > MAX_SEEDS as u64 {
+                return Err(bad(format!(
+                    "{n} training seeds would collect and train {n} times over; at most {MAX_SEEDS} (each seed \
+                     costs a full table's training)"
+                )));
+            }
+            if base.checked_add(n - 1).is_none() {
+                return Err(bad(format!("seeds {base} … {base} + {} pass 2^64; give a smaller --seed", n - 1)));
+            }
+            (0..n).map(|i| base + i).collect()
         };
+        if seeds.len() > MAX_SEEDS {
+            return Err(bad(format!("{} seeds listed; at most {MAX_SEEDS}", seeds.len())));
+        }
         let mut sorted = seeds.clone();
         sorted.sort_unstable();
         if let Some(w) = sorted.windows(2).find(|w| w[0] == w[1]) {
@@ -126,10 +141,14 @@ mod tests {
     fn seeds_parse_counts_and_lists() {
         assert_eq!(Seeds::parse("3", 5).unwrap(), Seeds(vec![5, 6, 7]));
         assert_eq!(Seeds::parse("0,3,7", 5).unwrap(), Seeds(vec![0, 3, 7]));
-        for bad in ["0", "", "a", "1,1", "1,,2"] {
+        for bad in ["0", "", "a", "1,1", "1,,2", "101", "4294967296", "18446744073709551615"] {
             let e = Seeds::parse(bad, 0).unwrap_err().to_string();
             assert!(e.contains("--seeds"), "{bad}: {e}");
         }
+        // Counting up from the largest seed would wrap to 0: refused, not wrapped.
+        assert!(Seeds::parse("2", u64::MAX).unwrap_err().to_string().contains("2^64"));
+        assert_eq!(Seeds::parse("1", u64::MAX).unwrap(), Seeds(vec![u64::MAX]));
+        assert_eq!(Seeds::parse("100", 0).unwrap().0.len(), 100);
     }
 
     #[test]
