@@ -293,7 +293,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                     if t.equivalent { "equivalent" } else { "not shown equivalent" }
                 );
             }
-            eprintln!("wrote {}/{stem}.md and .json", out.display());
+            eprintln!("wrote {}/{stem}.md, .csv and .json", out.display());
             Ok(())
         }
         Command::Collect { scene, kind, common } => {

@@ -15,7 +15,7 @@ use crate::bench::reaching::Episode;
 use crate::error::{Error, Result};
 use crate::files::write_atomic;
 use crate::report::stats::{bootstrap_interval_at, stratified_mean_difference, Pair};
-use crate::report::{command_line, git_commit, utc_now, Table};
+use crate::report::{command_line, git_commit, utc_now, Rendered, Table};
 
 /// Margins of the test (the issue's ±1 mm / ±1° by default).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -57,15 +57,25 @@ pub struct Test {
     pub identical_share: f64,
 }
 
-/// The whole comparison.
+/// Where a comparison came from.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Equivalence {
-    /// The command, commit and date of this comparison.
+pub struct EqProvenance {
+    /// The command line of this comparison.
     pub command: String,
     /// Commit of the comparing code.
     pub git_commit: String,
     /// UTC date.
     pub date: String,
+    /// Set when the files were written again from the `.json` by `c2f report`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rendered: Option<Rendered>,
+}
+
+/// The whole comparison.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Equivalence {
+    /// The command, commit and date of this comparison.
+    pub provenance: EqProvenance,
     /// (path, its provenance's command, its commit) of the old and the new run.
     pub old: (String, String, String),
     /// See `old`.
@@ -184,9 +194,7 @@ pub fn compare(old: &Path, new: &Path, margins: Margins) -> Result<Equivalence> 
         tests.push(test("all methods", &all, metric, get, margin));
     }
     Ok(Equivalence {
-        command: command_line(),
-        git_commit: git_commit(),
-        date: utc_now(),
+        provenance: EqProvenance { command: command_line(), git_commit: git_commit(), date: utc_now(), rendered: None },
         old: (old.display().to_string(), a_cmd, a_commit),
         new: (new.display().to_string(), b_cmd, b_commit),
         margins,
@@ -201,10 +209,10 @@ impl Equivalence {
         let mut md = String::from("# Do two Table I runs measure the same errors?\n\n");
         md.push_str(&format!(
             "- command: `{}`\n- git commit (comparing code): {}\n- date: {}\n- old run: `{}` (`{}`, commit {})\n- new \
-             run: `{}` (`{}`, commit {})\n- margins: ±{} mm, ±{}°; episodes in only one run (left out): {}\n\n",
-            self.command,
-            self.git_commit,
-            self.date,
+             run: `{}` (`{}`, commit {})\n- margins: ±{} mm, ±{}°; episodes in only one run (left out): {}\n",
+            self.provenance.command,
+            self.provenance.git_commit,
+            self.provenance.date,
             self.old.0,
             self.old.1,
             self.old.2,
@@ -215,12 +223,26 @@ impl Equivalence {
             self.margins.deg,
             self.unmatched
         ));
+        if let Some(r) = &self.provenance.rendered {
+            md.push_str(&format!(
+                "\n> Rendered again from this run's .json by `{}` at git commit `{}`, {}: the numbers are the \
+                 comparison's; the layout is that commit's.\n",
+                r.command, r.git_commit, r.date
+            ));
+        }
+        md.push('\n');
         md.push_str(
             "Episodes are matched by object, training seed, pose and method. A method is *equivalent* on a metric when \
              the 90 % interval of the mean paired difference (new − old, averaged over objects; hierarchical bootstrap \
              over training seeds, then poses) lies inside ±margin: two one-sided tests at 5 %. *Not shown* means the \
              interval reaches past a margin: the runs may differ by that much, or the pairs are too few to tell.\n\n",
         );
+        md.push_str(&self.table().markdown());
+        md
+    }
+
+    /// The table of tests (Markdown in the report, CSV beside it).
+    pub fn table(&self) -> Table {
         let mut t = Table::new(["method", "metric", "pairs", "old", "new", "new − old [90 %]", "verdict", "identical"]);
         for x in &self.tests {
             t.push(vec![
@@ -238,14 +260,23 @@ impl Equivalence {
                 format!("{:.0} %", 100.0 * x.identical_share),
             ]);
         }
-        md.push_str(&t.markdown());
-        md
+        t
     }
 
-    /// Writes `STEM.md` and `STEM.json` into `out`, atomically.
+    /// Writes `STEM.md`, `STEM.csv` and `STEM.json` into `out`, atomically.
     pub fn write(&self, out: &Path, stem: &str) -> Result<()> {
         std::fs::create_dir_all(out).map_err(Error::io("creating", out))?;
         write_atomic(&out.join(format!("{stem}.md")), self.markdown().as_bytes())?;
+        let csv = format!(
+            "# {} at {} ({}); old {}, new {}\n{}",
+            self.provenance.command,
+            self.provenance.git_commit,
+            self.provenance.date,
+            self.old.0,
+            self.new.0,
+            self.table().csv()
+        );
+        write_atomic(&out.join(format!("{stem}.csv")), csv.as_bytes())?;
         let json = serde_json::to_vec_pretty(self).map_err(|e| Error::Invalid(format!("encoding the JSON: {e}")))?;
         write_atomic(&out.join(format!("{stem}.json")), &json)
     }

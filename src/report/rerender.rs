@@ -15,12 +15,17 @@ pub enum ResultKind {
     Reaching,
     /// `bench ablation`.
     Ablation,
+    /// `equivalence` (two Table I runs compared).
+    Equivalence,
 }
 
 impl ResultKind {
     /// The bench named after `bench` or `merge` in a provenance's command line.
     pub fn of_command(command: &str) -> Option<ResultKind> {
         let words: Vec<&str> = command.split_whitespace().collect();
+        if words.get(1) == Some(&"equivalence") {
+            return Some(ResultKind::Equivalence);
+        }
         let at = words.iter().position(|w| *w == "bench" || *w == "merge")?;
         match *words.get(at + 1)? {
             "imitation" => Some(ResultKind::Imitation),
@@ -46,7 +51,7 @@ pub fn rerender(json: &Path, out: &Path, rendered: Rendered) -> Result<(ResultKi
     })?;
     let kind = ResultKind::of_command(command).ok_or_else(|| {
         Error::Invalid(format!(
-            "{}: its command `{command}` is none of bench imitation, reaching or ablation",
+            "{}: its command `{command}` is none of bench imitation, reaching, ablation or equivalence",
             json.display()
         ))
     })?;
@@ -71,6 +76,11 @@ pub fn rerender(json: &Path, out: &Path, rendered: Rendered) -> Result<(ResultKi
         }
         ResultKind::Reaching => {
             reaching::write(&serde_json::from_value(value).map_err(|e| decode("bench reaching", e))?, out, &stem)?
+        }
+        ResultKind::Equivalence => {
+            let e: super::equivalence::Equivalence =
+                serde_json::from_value(value).map_err(|e| decode("equivalence", e))?;
+            e.write(out, &stem)?
         }
         ResultKind::Ablation => {
             ablation::write(&serde_json::from_value(value).map_err(|e| decode("bench ablation", e))?, out, &stem)?
