@@ -19,6 +19,6 @@ cargo run --release -- bench reaching --thorough --seeds 3
 cargo run --release -- bench imitation --tasks knife --poses 1 --record results/videos --out "${TMPDIR:-/tmp}/c2f-knife-videos"
 # The kernels' equivalence test: Table I with the deterministic kernels only (checkout 55c4320,
 # whose datasets and seeds are the thorough run's), paired with the thorough run's first 5 poses.
-#   git worktree add /tmp/c2f-55c4320 55c4320 && (cd /tmp/c2f-55c4320 && cargo run --release -- \
-#     bench reaching --seeds 3 --out "$PWD/results/kernel-equivalence")
+#   root=$PWD; git worktree add /tmp/c2f-55c4320 55c4320 && (cd /tmp/c2f-55c4320 && cargo run --release -- \
+#     bench reaching --seeds 3 --out "$root/results/kernel-equivalence")
 cargo run --release -- equivalence results/reaching-thorough.json results/kernel-equivalence/reaching.json --stem kernel-equivalence
