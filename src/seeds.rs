@@ -34,11 +34,6 @@ impl Seed {
         Seed(u64::from_le_bytes(b))
     }
 
-    /// The node at `path` below this one (`"collect/D/3"`: three children).
-    pub fn path(self, path: &str) -> Seed {
-        path.split('/').filter(|p| !p.is_empty()).fold(self, |s, p| s.child(p))
-    }
-
     /// Its value, e.g. to seed a generator that is not a ChaCha8 or to pass on as a root.
     pub fn value(self) -> u64 {
         self.0
@@ -111,7 +106,6 @@ mod tests {
     fn paths_are_length_prefixed_and_distinct() {
         let r = Seed::root(1);
         assert_ne!(r.child("ab").child("c"), r.child("a").child("bc"));
-        assert_eq!(r.path("collect/mug/D/3"), r.child("collect").child("mug").child("D").child(3));
         assert_ne!(Seed::root(1), Seed::root(2));
         // The concrete streams of a small run are all different.
         let mut seen = std::collections::HashSet::new();

@@ -105,17 +105,8 @@ impl ImMethod {
         }
     }
 
-    /// The registered estimator it runs.
-    pub fn base(self) -> Method {
-        self.base
-    }
-
-    fn corrected(self) -> bool {
-        self.corrected
-    }
-
     fn estimator(self, ctx: &Context, truth: Pose2) -> Box<dyn Estimator + Send> {
-        let mut e = self.base().build_with(ctx);
+        let mut e = self.base.build_with(ctx);
         e.set_truth(truth);
         e
     }
@@ -347,7 +338,7 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
                         setup,
                         cfg,
                         &m.slug(),
-                        m.base().spec().code,
+                        m.base.spec(),
                         s,
                         p,
                         &[&nets.keys[0], &nets.keys[1]],
@@ -461,7 +452,7 @@ fn run_one(run: &EpisodeRun, obs: &mut dyn EpisodeObserver, env: &mut TaskEnv, c
     let a = approach(&mut env.world, cam, &f, est.as_mut(), &aopt, &mut rng)?;
     obs.moment(&mut env.world, cam, "approach")?;
     let mut before_correction = None;
-    if m.corrected() {
+    if m.corrected {
         let (_, h_mm, deg) = reach_error(&xyz_yaw(&env.world.tcp_pose()), &tp);
         before_correction = Some([h_mm, deg]);
         let g = Predictor { trained: &nets.g, mc_samples: MC_SAMPLES };

@@ -251,15 +251,11 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
                         setup,
                         cfg,
                         &m.slug(),
-                        m.spec().code,
+                        m.spec(),
                         s,
                         p,
                         &[&fu],
-                        serde_json::json!({
-                            "object": poses[p],
-                            "mc_samples": opts.mc_samples,
-                            "method": { "name": m.name(), "sigma": m.uncertainty() },
-                        }),
+                        serde_json::json!({ "object": poses[p], "mc_samples": opts.mc_samples }),
                     );
                     let ep = cache.get_or_build(&unit, || {
                         if state.is_none() {

@@ -19,6 +19,7 @@ use crate::bench::Hooks;
 use crate::cache::{Artefact, Cache, Unit};
 use crate::config::Config;
 use crate::error::{Error, Result};
+use crate::estimate::registry::MethodSpec;
 use crate::hash::sha256_hex;
 use crate::learn::dataset::{Dataset, Kind};
 use crate::learn::train::{train, Trained};
@@ -191,19 +192,22 @@ pub fn episode_unit(
     setup: &dyn Setup,
     cfg: &Config,
     method: &str,
-    method_code: &[&str],
+    estimator: &MethodSpec,
     seed: u64,
     pose: usize,
     nets: &[&Unit],
     what: serde_json::Value,
 ) -> Unit {
     let runner = format!("src/bench/{bench}.rs");
-    let own: Vec<String> = [setup.code(), vec![runner], method_code.iter().map(|s| s.to_string()).collect()].concat();
+    let own: Vec<String> =
+        [setup.code(), vec![runner], estimator.code.iter().map(|s| s.to_string()).collect()].concat();
     let inputs = serde_json::json!({
         "bench": bench,
         "scene": setup.name(),
         "fingerprint": setup.fingerprint(),
         "method": method,
+        // The estimator's registry line (its files are in `code`).
+        "estimator": { "slug": estimator.slug, "name": estimator.name, "sigma": estimator.sigma },
         "seed": seed,
         "pose": pose,
         "nets": nets.iter().map(|u| u.key.clone()).collect::<Vec<_>>(),
@@ -456,7 +460,7 @@ mod tests {
         let e = dataset_unit(code, &setup, &cfg, Kind::E, 0);
         let f = network_unit(code, task, "f", &d, &cfg, 0);
         let g = network_unit(code, task, "g", &e, &cfg, 0);
-        let vs = crate::estimate::Method::VisualServoing.spec().code;
+        let vs = crate::estimate::Method::VisualServoing.spec();
         let ep = episode_unit(code, "imitation", &setup, &cfg, "vs", vs, 0, 0, &[&f, &g], serde_json::json!({}));
         [d, e, f, g, ep].into_iter().map(|u| u.key).collect()
     }
@@ -486,7 +490,7 @@ mod tests {
                     &setup,
                     &cfg,
                     &m.slug(),
-                    m.spec().code,
+                    m.spec(),
                     0,
                     0,
                     &[&f],

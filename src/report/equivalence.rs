@@ -134,7 +134,6 @@ pub fn compare(old: &Path, new: &Path, margins: Margins) -> Result<Equivalence> 
     let unmatched = a.len() + b.len() - 2 * matched.len();
     let objects: Vec<String> = {
         let mut o: Vec<String> = matched.iter().map(|(x, _)| x.object.clone()).collect();
-        o.dedup();
         o.sort();
         o.dedup();
         o
