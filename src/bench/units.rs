@@ -34,6 +34,7 @@ mod generated {
 pub const SIM_CODE: &[&str] = &[
     "src/sim/",
     "src/hash.rs",
+    "src/seeds.rs",
     "src/tasks/conditions.rs",
     "src/tasks/demo.rs",
     "src/tasks/env.rs",
@@ -59,6 +60,34 @@ pub const LEARN_CODE: &[&str] = &[
 /// method builds only its episodes).
 pub const EVAL_CODE: &[&str] =
     &["src/estimate/mod.rs", "src/estimate/pose.rs", "src/bench/approach.rs", "src/bench/units.rs"];
+
+/// Source files in no unit's key, each for a reason: what they compute is keyed by value (the
+/// configuration), does not change any unit's bytes (storage, threads, reports, the command
+/// line), or is a registry whose entries key their own files. Every other file under `src/` must
+/// be in a code list above, a scene's own file or a method's (a unit test checks that each file
+/// is classified, so a new file cannot silently escape the keys).
+pub const KEYLESS: &[&str] = &[
+    "src/lib.rs",
+    "src/main.rs",
+    "src/error.rs",
+    "src/cache.rs",
+    "src/files.rs",
+    "src/paths.rs",
+    "src/validate.rs",
+    "src/config.rs",
+    "src/par.rs",
+    "src/cli/",
+    "src/report/",
+    "src/bench/mod.rs",
+    "src/bench/plan.rs",
+    "src/bench/observe.rs",
+    "src/bench/video.rs",
+    "src/bench/ablation.rs",
+    "src/estimate/registry.rs",
+    "src/estimate/stats.rs",
+    "src/learn/mod.rs",
+    "src/tasks/mod.rs",
+];
 
 /// The sha256 of source files, by path relative to the crate root.
 #[derive(Debug, Clone, Copy)]
@@ -390,6 +419,23 @@ mod tests {
         }
         for b in ["src/bench/imitation.rs", "src/bench/reaching.rs", "src/tasks/reach.rs"] {
             assert!(code.files().iter().any(|(p, _)| *p == b), "{b} is not fingerprinted");
+        }
+    }
+
+    #[test]
+    fn every_source_file_is_keyed_or_declared_keyless() {
+        let code = Code::built();
+        let matches = |p: &str, f: &str| if p.ends_with('/') { f.starts_with(p) } else { f == p };
+        let mut keyed: Vec<String> =
+            SIM_CODE.iter().chain(COLLECT_CODE).chain(LEARN_CODE).chain(EVAL_CODE).map(|s| s.to_string()).collect();
+        keyed.extend(crate::tasks::registry().iter().map(|t| format!("src/tasks/{}.rs", t.name())));
+        keyed.extend(["src/tasks/reach.rs", "src/bench/imitation.rs", "src/bench/reaching.rs"].map(String::from));
+        keyed.extend(crate::estimate::registry::REGISTRY.iter().flat_map(|m| m.code.iter().map(|s| s.to_string())));
+        for (f, _) in code.files() {
+            let k = keyed.iter().any(|p| matches(p, f));
+            let l = KEYLESS.iter().any(|p| matches(p, f));
+            assert!(k || l, "{f} is in no cache key and not in KEYLESS: add it to the code list of the units it shapes");
+            assert!(!(k && l), "{f} is both keyed and declared keyless");
         }
     }
 
