@@ -26,6 +26,7 @@ impl Default for CollectConfig {
         CollectConfig {
             trajectories_d: 50,
             trajectories_e: 50,
+            d_start: crate::learn::collect::DStart::Square,
             d_start_yaw_deg: 45.0,
             d_target_pos: 0.05,
             d_target_yaw_deg: 5.0,
@@ -82,6 +83,9 @@ pub struct Config {
     pub collect: CollectConfig,
     /// Training of f and g.
     pub train: TrainConfig,
+    /// What a real robot adds to the simulator: image noise, camera and actuation error (all
+    /// off by default).
+    pub realism: crate::sim::realism::RealismConfig,
 }
 
 impl Config {
@@ -92,6 +96,7 @@ impl Config {
             motion: self.motion.clone(),
             ik: self.ik.clone(),
             task_space: self.task_space.clone(),
+            realism: self.realism.clone(),
         }
     }
 
@@ -137,6 +142,7 @@ impl Config {
         self.camera.validate(crate::learn::net::IMAGE_SIZE)?;
         self.task_space.validate()?;
         self.collect.validate()?;
+        self.realism.validate()?;
         self.train.validate()
     }
 }

@@ -59,7 +59,21 @@ pub const STREAMS: &[(&str, &str, &str)] = &[
     ("train/{scene}/{role}/dropout", "training seed", "dropout masks during training"),
     ("train/{scene}/{role}/predicted", "training seed", "the Predicted-σ network's initial weights"),
     ("episode/{scene}/{i}/{method}", "training seed", "an episode's MC-dropout masks and estimator draws"),
+    ("realism/{scene}/{kind}/{i}", "training seed", "trajectory i's actuation error and image noise (`realism`)"),
+    ("realism/{scene}/at-h/{i}", "training seed", "the at-h check's view i: actuation error and image noise"),
+    (
+        "realism/{scene}/episode/{i}",
+        "training seed",
+        "test pose i's actuation error and image noise, every method alike",
+    ),
+    ("realism/{scene}/camera", "training seed", "the wrist camera's error at test, the same for every episode"),
 ];
+
+/// The node `realism/{scene}` of a training seed (children `D/{i}`, `E/{i}`, `at-h/{i}`,
+/// `episode/{i}`, `camera`), drawn only where a `realism` setting is on.
+pub fn realism(seed: u64, scene: &str) -> Seed {
+    Seed::root(seed).child("realism").child(scene)
+}
 
 /// The stream of a reaching object's artificial bottleneck: the one function `c2f train`,
 /// `bench reaching`, `bench ablation` and `check-robot` use, so that they share units.

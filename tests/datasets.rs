@@ -24,6 +24,9 @@ impl Setup for Marker {
     fn bottleneck(&self) -> Pose {
         vertical(0.61, 0.01, 0.10, 0.3)
     }
+    fn object_pose(&self) -> [f64; 3] {
+        [0.6, 0.0, 0.0]
+    }
     fn fingerprint(&self) -> String {
         "arm-v1".into()
     }

@@ -31,7 +31,7 @@ fn demo(task: &dyn Task) -> Demo {
 fn test_poses(task: &'static dyn Task, d: &Demo, n: usize, seed: u64) -> Vec<ObjectPose> {
     let cfg = Config::default();
     let mut env = TaskEnv::new(task, &cfg.world()).unwrap();
-    episode::sample_object_poses(&mut env, d, &cfg.task_space, n, seed, PoseRange::Full, PoseChecks::Kinematic)
+    episode::sample_object_poses(&mut env, d, &cfg.task_space, n, seed, PoseRange::Centre, PoseChecks::Kinematic)
         .unwrap()
         .poses
 }
@@ -90,17 +90,17 @@ fn oracle_succeeds_on_19_of_20_poses_for_every_task() {
 }
 
 #[test]
-fn test_poses_span_the_whole_task_space_and_the_inset_range_does_not() {
+fn test_poses_span_the_whole_task_space_and_the_inside_reading_keeps_the_fixture_in_it() {
     // 100 poses per task over the whole 40 × 40 cm task space and ±45° of yaw: each extreme
-    // within 3 cm (4.5°) of its bound, whatever was redrawn; the old inset range stays inside
-    // the task space shrunk by the task's footprint.
+    // within 3 cm (4.5°) of its bound, whatever was redrawn; the inside reading keeps the whole
+    // fixture inside the task space.
     let cfg = Config::default();
     let ts = &cfg.task_space;
     for task in tasks::registry().iter().copied() {
         let d = demo(task);
         let mut env = TaskEnv::new(task, &cfg.world()).unwrap();
-        let full =
-            episode::sample_object_poses(&mut env, &d, ts, 100, SEED, PoseRange::Full, PoseChecks::Kinematic).unwrap();
+        let full = episode::sample_object_poses(&mut env, &d, ts, 100, SEED, PoseRange::Centre, PoseChecks::Kinematic)
+            .unwrap();
         let span = |ps: &[ObjectPose], f: &dyn Fn(&ObjectPose) -> f64| {
             ps.iter().map(f).fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)))
         };
@@ -116,13 +116,23 @@ fn test_poses_span_the_whole_task_space_and_the_inset_range_does_not() {
             assert!(lo >= -b - 1e-9 && hi <= b + 1e-9, "{name}: {axis} outside its range: [{lo}, {hi}]");
             assert!(lo < -b + tol && hi > b - tol, "{name}: {axis} spans only [{lo:.3}, {hi:.3}] of ±{b:.3}");
         }
-        let inset =
-            episode::sample_object_poses(&mut env, &d, ts, 100, SEED, PoseRange::Inset, PoseChecks::Kinematic).unwrap();
-        let h = half - task.spec().footprint;
-        assert!(inset
-            .poses
-            .iter()
-            .all(|p| (p.x - ts.center_x).abs() <= h + 1e-9 && (p.y - ts.center_y).abs() <= h + 1e-9));
+        // The inside reading: every point of the fixture (each mesh vertex and box corner, not
+        // the hull the draw uses) lies inside the task space at every drawn pose.
+        let inside =
+            episode::sample_object_poses(&mut env, &d, ts, 100, SEED, PoseRange::Inside, PoseChecks::Kinematic)
+                .unwrap();
+        let points = c2f::sim::outline::subtree_points(env.world.model(), env.fixture_body());
+        for p in &inside.poses {
+            let (s, c) = p.yaw.sin_cos();
+            for q in &points {
+                let (x, y) = (p.x + c * q.x - s * q.y, p.y + s * q.x + c * q.y);
+                assert!(
+                    (x - ts.center_x).abs() <= half + 1e-9 && (y - ts.center_y).abs() <= half + 1e-9,
+                    "{name}: a point of the fixture at ({x:.3}, {y:.3}) sticks out at pose {p:?}"
+                );
+            }
+        }
+        assert!(inside.outside > 0, "{name}: some centre draws stick out");
     }
 }
 
@@ -135,7 +145,8 @@ fn the_benches_poses_are_the_kinematic_draws_on_which_the_oracle_succeeds() {
     let d = demo(task);
     let mut env = TaskEnv::new(task, &cfg.world()).unwrap();
     let ts = &cfg.task_space;
-    let kin = episode::sample_object_poses(&mut env, &d, ts, 60, SEED, PoseRange::Full, PoseChecks::Kinematic).unwrap();
+    let kin =
+        episode::sample_object_poses(&mut env, &d, ts, 60, SEED, PoseRange::Centre, PoseChecks::Kinematic).unwrap();
     let ok: Vec<bool> = kin
         .poses
         .iter()
@@ -147,7 +158,8 @@ fn the_benches_poses_are_the_kinematic_draws_on_which_the_oracle_succeeds() {
     let last = ok.iter().enumerate().filter(|(_, &s)| s).nth(n - 1).map(|(i, _)| i).unwrap();
     let failed = ok[..=last].iter().filter(|&&s| !s).count();
     assert!(failed > 0, "the lid's oracle succeeded on all of the first {} kinematic poses", last + 1);
-    let checked = episode::sample_object_poses(&mut env, &d, ts, n, SEED, PoseRange::Full, PoseChecks::Oracle).unwrap();
+    let checked =
+        episode::sample_object_poses(&mut env, &d, ts, n, SEED, PoseRange::Centre, PoseChecks::Oracle).unwrap();
     let want: Vec<ObjectPose> = kin.poses[..=last].iter().zip(&ok).filter(|(_, &s)| s).map(|(p, _)| *p).collect();
     assert_eq!(checked.poses, want);
     let counted = checked.redrawn.iter().find(|(r, _)| r == episode::ORACLE_FAILS).map(|(_, k)| *k);

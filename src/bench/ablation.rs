@@ -51,11 +51,18 @@ pub struct Factor {
 }
 
 /// Every factor's name, in report order.
-pub const FACTORS: [&str; 8] = ["d-size", "schedule", "budget", "width", "jitter", "mc-k", "e-size", "input"];
+pub const FACTORS: [&str; 10] =
+    ["d-size", "schedule", "budget", "width", "jitter", "mc-k", "e-size", "input", "d-start", "realism"];
+
+/// The realism factor's actuation error per axis (mm) and in yaw (°): sized so the Oracle's
+/// mean error is about the paper's real-arm 0.3 mm (the mean norm of three axes of σ s is
+/// 1.60 s).
+pub const ACTUATION: (f64, f64) = (0.19, 0.02);
 
 /// The methods whose errors an ablation reports (f alone, and fused with each uncertainty that
 /// does not need a second network).
-pub const METHODS: [Method; 3] = [Method::VisualServoing, Method::FilteringPrior, Method::FilteringDropout];
+pub const METHODS: [Method; 4] =
+    [Method::Oracle, Method::VisualServoing, Method::FilteringPrior, Method::FilteringDropout];
 
 /// The factors over `base` (the default levels; `full` adds the costly ones: 200 trajectories,
 /// 120 epochs, 200 E trajectories).
@@ -77,10 +84,13 @@ pub fn factors(base: &Config, full: bool) -> Vec<Factor> {
         Factor { name, what, levels, base: base_at }
     };
     let mut d_sizes = vec![10, 25, 50, 100];
+    let noise = |r: &mut crate::sim::realism::RealismConfig| (r.pixel_noise, r.exposure) = (3.0, 0.1);
+    let camera = |r: &mut crate::sim::realism::RealismConfig| (r.camera_shift_mm, r.camera_tilt_deg) = (2.0, 0.5);
+    let actuation = |r: &mut crate::sim::realism::RealismConfig| (r.actuation_mm, r.actuation_deg) = ACTUATION;
     let mut epochs = vec![10, 20, base.train.max_epochs];
     let mut e_sizes = vec![25, 50, 100];
     if full {
-        d_sizes.push(200);
+        d_sizes.extend([200, 400]);
         epochs.push(2 * base.train.max_epochs);
         e_sizes.push(200);
     }
@@ -133,6 +143,33 @@ pub fn factors(base: &Config, full: bool) -> Vec<Factor> {
             level(label.into(), i as f64, &|c| c.train.net.input = ch)
         })
         .collect();
+    let starts = crate::learn::collect::DStart::ALL
+        .iter()
+        .enumerate()
+        .map(|(i, &s)| {
+            let label = match s {
+                crate::learn::collect::DStart::Square => "square: over the task space, object at its training pose",
+                crate::learn::collect::DStart::Object => "object: every first view a test pose can produce",
+                crate::learn::collect::DStart::Edges => "edges: over the task space, favouring its edges",
+            };
+            level(label.into(), i as f64, &|c| c.collect.d_start = s)
+        })
+        .collect();
+    let real = vec![
+        level("a perfect robot (none)".into(), 0.0, &|_| {}),
+        level("image noise: σ 3 levels per pixel, exposure ±10 %".into(), 1.0, &|c| noise(&mut c.realism)),
+        level("camera moved on its mount at test: 2 mm, 0.5°".into(), 2.0, &|c| camera(&mut c.realism)),
+        level(
+            format!("actuation error: σ {} mm per axis, {}° in yaw (Oracle ≈ 0.3 mm)", ACTUATION.0, ACTUATION.1),
+            3.0,
+            &|c| actuation(&mut c.realism),
+        ),
+        level("all three".into(), 4.0, &|c| {
+            noise(&mut c.realism);
+            camera(&mut c.realism);
+            actuation(&mut c.realism);
+        }),
+    ];
     vec![
         with_base("d-size", "trajectories in D (f's training data)", d),
         with_base("schedule", "f's training schedule: what early stopping and the LR decay watch", sched),
@@ -142,6 +179,12 @@ pub fn factors(base: &Config, full: bool) -> Vec<Factor> {
         with_base("mc-k", "MC-dropout samples K per image (the paper: 50; the author's code: 1000)", k),
         with_base("e-size", "trajectories in E (g's training data): g against f at h", e),
         with_base("input", "what the wrist images hold (D, E and the approach alike)", input),
+        with_base(
+            "d-start",
+            "where D's trajectories start (`collect.d_start`): D's coverage of the test's first views",
+            starts,
+        ),
+        with_base("realism", "what a real robot adds: image noise, camera error, actuation error (`realism`)", real),
     ]
 }
 
@@ -160,6 +203,8 @@ pub struct AblationOptions {
     pub factors: Vec<String>,
     /// The costly levels too.
     pub full: bool,
+    /// Which reading of the test poses.
+    pub pose_range: PoseRange,
 }
 
 /// One level's measurements.
@@ -213,7 +258,7 @@ pub fn run(base: &Config, opts: &AblationOptions, cache: &Cache, hooks: &Hooks) 
                 methods: METHODS.to_vec(),
                 mc_samples: level.mc_samples,
                 shard: None,
-                pose_range: PoseRange::Full,
+                pose_range: opts.pose_range,
             };
             let run = reaching::run(&level.cfg, &ro, cache, hooks)?
                 .ok_or_else(|| Error::Invalid("an ablation level ran as a shard".into()))?;

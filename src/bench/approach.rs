@@ -124,7 +124,7 @@ impl ApproachOptions {
 pub struct ApproachResult {
     /// The final estimate the arm moved to.
     pub estimate: Pose2,
-    /// The measured tcp pose at the end (after settling).
+    /// The true tcp pose at the end (after settling): where the arm physically is.
     pub tcp: Pose,
     /// Control steps of the approach.
     pub steps: usize,
@@ -187,11 +187,31 @@ pub fn approach(
     world.settle();
     Ok(ApproachResult {
         estimate: est.unwrap_or(Pose2::new(0.0, 0.0, 0.0)),
-        tcp: world.tcp_pose(),
+        tcp: world.true_tcp_pose(),
         steps,
         predictions,
         timed_out,
     })
+}
+
+/// Where every test approach starts: above the task space's centre at the start height, at the
+/// training bottleneck's yaw (the same for every method, pose and bench).
+pub fn test_start(ts: &crate::sim::settings::TaskSpace, bottleneck: &Pose) -> Pose {
+    vertical(ts.center_x, ts.center_y, ts.start_height, yaw_of(&bottleneck.rotation))
+}
+
+/// How many of `poses` start with a first view that D's start distribution does not hold
+/// ([`crate::learn::collect::DStart::covers`]), for the object of `setup`.
+pub fn uncovered(
+    cfg: &crate::learn::collect::CollectConfig,
+    ts: &crate::sim::settings::TaskSpace,
+    setup: &dyn crate::tasks::setup::Setup,
+    poses: &[crate::tasks::env::ObjectPose],
+) -> usize {
+    let b = setup.bottleneck();
+    let start = test_start(ts, &b);
+    let (yr, by) = (cfg.d_start_yaw_deg.to_radians(), yaw_of(&b.rotation));
+    poses.iter().filter(|p| !cfg.d_start.covers(ts, yr, by, setup.object_pose(), [p.x, p.y, p.yaw], &start)).count()
 }
 
 /// What a method's constructor gets from f's validation errors: the Prior σ (floored at 0.1 mm /

@@ -32,7 +32,7 @@ use crate::error::{Error, Result};
 use crate::estimate::registry::Context;
 use crate::estimate::{Estimator, Method, Pose2};
 use crate::learn::train::Trained;
-use crate::sim::pose::{reach_error, vertical, xyz_yaw, yaw_of};
+use crate::sim::pose::{reach_error, xyz_yaw};
 use crate::sim::Camera;
 use crate::tasks::demo::Demo;
 use crate::tasks::env::{ObjectPose, TaskEnv};
@@ -208,6 +208,14 @@ pub struct ImitationRun {
     pub pose_range: PoseRange,
     /// Per task (in order): the redrawn poses by reason.
     pub redrawn: Vec<Vec<(String, usize)>>,
+    /// Per task: draws replaced because the fixture stuck out of the task space.
+    pub outside: Vec<usize>,
+    /// Per task: test first views outside D's support ([`crate::bench::approach::uncovered`]).
+    pub uncovered: Vec<usize>,
+    /// The task space the poses were drawn over (its centre defines the rings).
+    pub task_space: crate::sim::settings::TaskSpace,
+    /// D's start sampling.
+    pub d_start: crate::learn::collect::DStart,
     /// Wall time per stage (collect, train, evaluate), s.
     pub stages: Vec<(String, f64)>,
 }
@@ -404,6 +412,13 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
         poses: opts.poses,
         pose_range: opts.pose_range,
         redrawn: prepared.iter().map(|(_, d)| d.redrawn.clone()).collect(),
+        outside: prepared.iter().map(|(_, d)| d.outside).collect(),
+        uncovered: prepared
+            .iter()
+            .map(|(s, d)| crate::bench::approach::uncovered(&cfg.collect, &cfg.task_space, s, &d.poses))
+            .collect(),
+        task_space: cfg.task_space.clone(),
+        d_start: cfg.collect.d_start,
         seed: opts.seed,
         seeds: seeds.clone(),
         methods,
@@ -434,7 +449,10 @@ fn run_one(run: &EpisodeRun, obs: &mut dyn EpisodeObserver, env: &mut TaskEnv, c
     let truth = demo.bottleneck(object);
     let tp = xyz_yaw(&truth);
     let ts = &cfg.task_space;
-    let start = vertical(ts.center_x, ts.center_y, ts.start_height, yaw_of(&demo.bottleneck_in_robot.rotation));
+    let start = crate::bench::approach::test_start(ts, &demo.bottleneck_in_robot);
+    let node = crate::seeds::realism(seed, setup.task.name());
+    cfg.realism.begin(&mut env.world, cam, node.child("episode").child(p));
+    cam.set_view_error(cfg.realism.camera_error(&mut node.child("camera").rng()));
     env.reset(object, &start, demo.initial_gripper())?;
     env.world.settle();
     obs.begin(&mut env.world)?;
@@ -453,14 +471,14 @@ fn run_one(run: &EpisodeRun, obs: &mut dyn EpisodeObserver, env: &mut TaskEnv, c
     obs.moment(&mut env.world, cam, "approach")?;
     let mut before_correction = None;
     if m.corrected {
-        let (_, h_mm, deg) = reach_error(&xyz_yaw(&env.world.tcp_pose()), &tp);
+        let (_, h_mm, deg) = reach_error(&xyz_yaw(&env.world.true_tcp_pose()), &tp);
         before_correction = Some([h_mm, deg]);
         let g = Predictor { trained: &nets.g, mc_samples: MC_SAMPLES };
         obs.phase(&env.world, EpisodePhase::Correction);
         correct(&mut env.world, cam, &g, truth.translation.z)?;
         obs.moment(&mut env.world, cam, "correction")?;
     }
-    let reached = env.world.tcp_pose();
+    let reached = env.world.true_tcp_pose();
     let r = xyz_yaw(&reached);
     let (error_mm, error_h_mm, error_deg) = reach_error(&r, &tp);
     obs.phase(&env.world, EpisodePhase::Replay);

@@ -24,7 +24,7 @@ use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::estimate::{Method, Pose2};
 use crate::learn::train::Trained;
-use crate::sim::pose::{reach_error, vertical, xyz_yaw, yaw_of, Pose};
+use crate::sim::pose::{reach_error, xyz_yaw, Pose};
 use crate::sim::settings::TaskSpace;
 use crate::sim::{Camera, World};
 use crate::tasks::poses::{self, DrawnPoses, PoseRange};
@@ -119,6 +119,14 @@ pub struct ReachingRun {
     pub pose_range: PoseRange,
     /// Per object (in order): the redrawn (impossible) poses by reason.
     pub redrawn: Vec<Vec<(String, usize)>>,
+    /// Per object: draws replaced because the object stuck out of the task space.
+    pub outside: Vec<usize>,
+    /// Per object: test first views outside D's support ([`crate::bench::approach::uncovered`]).
+    pub uncovered: Vec<usize>,
+    /// The task space the poses were drawn over (its centre defines the rings).
+    pub task_space: crate::sim::settings::TaskSpace,
+    /// D's start sampling.
+    pub d_start: crate::learn::collect::DStart,
     /// Wall time per stage (collect, train, evaluate), s.
     pub stages: Vec<(String, f64)>,
 }
@@ -138,7 +146,8 @@ pub fn test_poses(
     b_obj: &Pose,
 ) -> Result<DrawnPoses> {
     let mut rng = poses::rng_for(seed, name);
-    poses::draw(&mut rng, ts, range.half_width(ts, footprint), n, &format!("object '{name}'"), |p| {
+    let outline = reach::outline(world)?;
+    poses::draw(&mut rng, ts, range, &outline, n, &format!("object '{name}'"), |p| {
         reach::set_object_pose(world, p.x, p.y, p.yaw)?;
         let b = reach::object_pose(world)? * b_obj;
         Ok(poses::impossible(world, ts, p, footprint, &b, &[]))
@@ -285,6 +294,13 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
         poses: opts.poses,
         pose_range: opts.pose_range,
         redrawn: setups.iter().map(|p| p.drawn.redrawn.clone()).collect(),
+        outside: setups.iter().map(|p| p.drawn.outside).collect(),
+        uncovered: setups
+            .iter()
+            .map(|p| crate::bench::approach::uncovered(&cfg.collect, &cfg.task_space, &p.setup, &p.drawn.poses))
+            .collect(),
+        task_space: cfg.task_space.clone(),
+        d_start: cfg.collect.d_start,
         seed: opts.seed,
         seeds: seeds.clone(),
         methods,
@@ -307,12 +323,14 @@ struct Job<'a> {
 
 fn run_episode(cfg: &Config, job: &Job, mc_samples: usize, world: &mut World, cam: &mut Camera) -> Result<Episode> {
     let Job { setup, b_obj, trained, pose, .. } = *job;
+    let node = crate::seeds::realism(job.seed, &setup.name());
+    cfg.realism.begin(world, cam, node.child("episode").child(job.index));
+    cam.set_view_error(cfg.realism.camera_error(&mut node.child("camera").rng()));
     world.reset();
     reach::set_object_pose(world, pose[0], pose[1], pose[2])?;
     let truth = reach::object_pose(world)? * b_obj;
     let ts = &cfg.task_space;
-    let start_yaw = yaw_of(&setup.bottleneck().rotation);
-    let start = vertical(ts.center_x, ts.center_y, ts.start_height, start_yaw);
+    let start = crate::bench::approach::test_start(ts, &setup.bottleneck());
     world.teleport(&start)?;
     world.settle();
     let mut est = job.method.build_with(&method_context(&trained.info.val));

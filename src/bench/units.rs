@@ -191,6 +191,7 @@ pub fn dataset_unit(code: Code, setup: &dyn Setup, cfg: &Config, kind: Kind, see
         "sim": cfg.sim,
         "motion": cfg.motion,
         "ik": cfg.ik,
+        "realism": cfg.realism,
         "wrist_size": cfg.camera.wrist_size,
         "input": cfg.train.net.input,
         "task_space": cfg.task_space,
@@ -243,6 +244,7 @@ pub fn episode_unit(
         "sim": cfg.sim,
         "motion": cfg.motion,
         "ik": cfg.ik,
+        "realism": cfg.realism,
         "camera": cfg.camera,
         "task_space": cfg.task_space,
         "what": what,
@@ -365,6 +367,7 @@ pub fn at_h(
         "sim": cfg.sim,
         "motion": cfg.motion,
         "ik": cfg.ik,
+        "realism": cfg.realism,
         "wrist_size": cfg.camera.wrist_size,
         "code": code.fingerprint(&patterns(&[SIM_CODE, COLLECT_CODE, LEARN_CODE], setup.code())),
     });
@@ -434,7 +437,10 @@ mod tests {
         for (f, _) in code.files() {
             let k = keyed.iter().any(|p| matches(p, f));
             let l = KEYLESS.iter().any(|p| matches(p, f));
-            assert!(k || l, "{f} is in no cache key and not in KEYLESS: add it to the code list of the units it shapes");
+            assert!(
+                k || l,
+                "{f} is in no cache key and not in KEYLESS: add it to the code list of the units it shapes"
+            );
             assert!(!(k && l), "{f} is both keyed and declared keyless");
         }
     }

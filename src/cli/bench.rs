@@ -190,7 +190,7 @@ fn summary(p: &Provenance, findings: &[crate::report::Finding]) {
 #[derive(Debug, clap::Args)]
 pub struct AblationArgs {
     /// Comma-separated factors (default: all): d-size, schedule, budget, width, jitter, mc-k,
-    /// e-size, input.
+    /// e-size, input, d-start, realism.
     #[arg(long, value_delimiter = ',')]
     pub factors: Option<Vec<String>>,
     /// Comma-separated reaching objects (default: mug, kettle: the default run fits about an hour
@@ -200,9 +200,12 @@ pub struct AblationArgs {
     /// Test poses per object.
     #[arg(long, default_value_t = 10)]
     pub poses: usize,
-    /// Also the costly levels (200 D trajectories, twice the epochs, 200 E trajectories).
+    /// Also the costly levels (200 and 400 D trajectories, twice the epochs, 200 E trajectories).
     #[arg(long)]
     pub full: bool,
+    /// Which reading of the test poses: `inside` (the default) or `centre`.
+    #[arg(long, default_value = "inside", value_name = "inside|centre")]
+    pub pose_range: crate::tasks::poses::PoseRange,
     /// Output directory of ablations.{md,csv,json,png}.
     #[arg(long, default_value = "results")]
     pub out: PathBuf,
@@ -230,6 +233,7 @@ pub fn ablation(mut cfg: Config, a: &AblationArgs) -> anyhow::Result<()> {
         seeds: seeds.clone(),
         factors: a.factors.clone().unwrap_or_else(|| FACTORS.iter().map(|s| s.to_string()).collect()),
         full: a.full,
+        pose_range: a.pose_range,
     };
     let runs = with_bars(|hooks| ablation::run(&cfg, &opts, &cache, hooks))?;
     let stages: Vec<(String, f64)> = vec![(
@@ -259,9 +263,10 @@ pub struct PoseArgs {
     /// paper-protocol defaults.
     #[arg(long, conflicts_with = "quick")]
     pub thorough: bool,
-    /// Where test poses are drawn: `full` (uniform over the whole task space, the paper's) or
-    /// `inset` (shrunk by the object's footprint: this harness's old, easier range).
-    #[arg(long, default_value = "full", value_name = "full|inset")]
+    /// Which reading of the paper's test poses: `inside` (the whole object inside the task space,
+    /// the default) or `centre` (the object's centre anywhere in it); a non-default reading
+    /// writes `STEM-centre.*`.
+    #[arg(long, default_value = "inside", value_name = "inside|centre")]
     pub pose_range: PoseRange,
 }
 

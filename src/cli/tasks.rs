@@ -119,7 +119,7 @@ pub fn oracle(cfg: &Config, a: &OracleArgs) -> anyhow::Result<()> {
             &cfg.task_space,
             a.poses,
             a.seed,
-            PoseRange::Full,
+            PoseRange::Centre,
             PoseChecks::Kinematic,
         )?;
         let poses = drawn.poses;
@@ -266,7 +266,7 @@ pub fn report(cfg: &Config, out: &Path, poses: usize, seed: u64) -> anyhow::Resu
         // The oracle on the kinematically possible poses (so it can fail); the rest on the
         // benches' poses, where the oracle succeeds (a tolerance, not the arm's reach).
         let mut draw = |checks| {
-            episode::sample_object_poses(&mut env, &demo, &cfg.task_space, poses, seed, PoseRange::Full, checks)
+            episode::sample_object_poses(&mut env, &demo, &cfg.task_space, poses, seed, PoseRange::Centre, checks)
         };
         let kin = draw(PoseChecks::Kinematic)?.poses;
         let drawn = draw(PoseChecks::Oracle)?;

@@ -40,6 +40,8 @@ pub struct CollectConfig {
     pub trajectories_d: usize,
     /// Trajectories in E (the paper does not say; 50 like D).
     pub trajectories_e: usize,
+    /// D: where trajectories start ([`DStart`]: `square`, `object` or `edges`).
+    pub d_start: DStart,
     /// D: start yaw uniform within ± this of the bottleneck's yaw, degrees (a 90° range).
     pub d_start_yaw_deg: f64,
     /// D: target position uniform within ± this of the bottleneck, m.
@@ -57,6 +59,91 @@ pub struct CollectConfig {
     /// E: straight moves per trajectory, each to a fresh target (1 = a single move; more gives
     /// more samples per trajectory at the same 50 trajectories).
     pub e_moves: usize,
+}
+
+/// Where D's trajectories start, `task_space.start_height` above the table with the yaw uniform
+/// within ±`d_start_yaw_deg` of the bottleneck's. At test the camera starts above the task
+/// space's centre at the training bottleneck's yaw while the object lies anywhere: in the
+/// object's frame that first view is the centre's offset from the object turned by the object's
+/// yaw, which a start drawn over the task space with the object at its training pose does not
+/// always produce ([`DStart::covers`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum DStart {
+    /// Position uniform over the task space, with the object at its training pose (the paper's
+    /// Algorithm 1 as written; this harness's first choice).
+    #[default]
+    Square,
+    /// Position drawn in the object's frame over every offset a test pose can produce at any
+    /// yaw: the task space's centre seen from an object placed uniformly over the task space
+    /// and turned by a yaw uniform within ±`d_start_yaw_deg`, mapped back to the training pose.
+    /// So every test first view lies in D's support.
+    Object,
+    /// Position over the task space with each axis's offset from the centre drawn with density
+    /// rising linearly toward the edges (|u| = half·√U): starts far from the bottleneck more
+    /// often, in the spirit of the author's public code, which favours the task space's edges
+    /// (its exact distribution is not in the paper; this is our reading).
+    Edges,
+}
+
+impl DStart {
+    /// Every sampling, the default first.
+    pub const ALL: [DStart; 3] = [DStart::Square, DStart::Object, DStart::Edges];
+
+    /// The name in configurations and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            DStart::Square => "square",
+            DStart::Object => "object",
+            DStart::Edges => "edges",
+        }
+    }
+
+    /// Whether D's start distribution holds a start equivalent to the test's first view: the
+    /// camera at `start` (vertical) with the object at `test` (x, y, yaw), against the object at
+    /// `train`. Equivalent means the same camera pose relative to the object, so the same image
+    /// up to the object's surroundings. `ts` is the task space, `yaw_range` D's start yaw
+    /// half-width (rad), `bottleneck_yaw` the training bottleneck's yaw.
+    pub fn covers(
+        self,
+        ts: &crate::sim::settings::TaskSpace,
+        yaw_range: f64,
+        bottleneck_yaw: f64,
+        train: [f64; 3],
+        test: [f64; 3],
+        start: &Pose,
+    ) -> bool {
+        let (q, q_yaw) = start_in_training_frame(train, test, start);
+        let dyaw = crate::sim::pose::wrap_angle(q_yaw - bottleneck_yaw);
+        if dyaw.abs() > yaw_range + 1e-9 {
+            return false;
+        }
+        let h = ts.size / 2.0 + 1e-9;
+        let in_square = |x: f64, y: f64| (x - ts.center_x).abs() <= h && (y - ts.center_y).abs() <= h;
+        match self {
+            DStart::Square | DStart::Edges => in_square(q[0], q[1]),
+            DStart::Object => {
+                // Some yaw φ within the range turns the offset from the training object back
+                // into the square's offsets (the square is symmetric about its centre).
+                let (dx, dy) = (q[0] - train[0], q[1] - train[1]);
+                (0..=180).any(|k| {
+                    let phi = yaw_range * (k as f64 / 90.0 - 1.0);
+                    let (s, c) = (-phi).sin_cos();
+                    in_square(ts.center_x + c * dx - s * dy, ts.center_y + s * dx + c * dy)
+                })
+            }
+        }
+    }
+}
+
+/// The camera pose `start` (with the object at `test`) expressed with the object at `train`:
+/// its (x, y) and yaw. The camera's pose relative to the object is kept.
+pub fn start_in_training_frame(train: [f64; 3], test: [f64; 3], start: &Pose) -> ([f64; 2], f64) {
+    let p = start.translation.vector;
+    let (dx, dy) = (p.x - test[0], p.y - test[1]);
+    let turn = train[2] - test[2];
+    let (s, c) = turn.sin_cos();
+    ([train[0] + c * dx - s * dy, train[1] + s * dx + c * dy], yaw_of(&start.rotation) + turn)
 }
 
 /// What data collection needs: the world's settings, its own section and the wrist image size.
@@ -98,6 +185,7 @@ impl CollectConfig {
     pub fn validate(&self) -> std::result::Result<(), String> {
         use crate::validate::{int, non_negative};
         int("collect.trajectories_d", self.trajectories_d, 1, 100_000)?;
+        let _ = self.d_start; // an enum: serde has already named any unknown value
         int("collect.trajectories_e", self.trajectories_e, 1, 100_000)?;
         non_negative("collect.d_start_yaw_deg", self.d_start_yaw_deg, 90.0)?;
         non_negative("collect.d_target_pos", self.d_target_pos, 0.2)?;
@@ -118,11 +206,14 @@ struct Trajectory {
 
 /// The stream `collect/{scene}/{D|E}/{index}` of the training seed (`crate::seeds`).
 fn rng_for(scene: &str, seed: u64, kind: Kind, index: usize) -> ChaCha8Rng {
-    let k = match kind {
+    crate::seeds::collection(seed, scene).child(kind_name(kind)).child(index).rng()
+}
+
+fn kind_name(kind: Kind) -> &'static str {
+    match kind {
         Kind::D => "D",
         Kind::E => "E",
-    };
-    crate::seeds::collection(seed, scene).child(k).child(index).rng()
+    }
 }
 
 fn uniform(rng: &mut ChaCha8Rng, half: f64) -> f64 {
@@ -134,11 +225,13 @@ fn uniform(rng: &mut ChaCha8Rng, half: f64) -> f64 {
 }
 
 /// Start and target poses of trajectory `index` (D: one target; E: `e_moves` targets, visited
-/// in turn).
+/// in turn), for the object at its training pose `object` (x, y, yaw).
+#[allow(clippy::too_many_arguments)]
 pub fn trajectory_poses(
     scene: &str,
     cfg: &CollectSettings,
     bottleneck: &Pose,
+    object: [f64; 3],
     kind: Kind,
     seed: u64,
     index: usize,
@@ -151,12 +244,28 @@ pub fn trajectory_poses(
     match kind {
         Kind::D => {
             let h = ts.size / 2.0;
-            let start = vertical(
-                ts.center_x + uniform(&mut rng, h),
-                ts.center_y + uniform(&mut rng, h),
-                ts.start_height,
-                by + uniform(&mut rng, c.d_start_yaw_deg.to_radians()),
-            );
+            let yr = c.d_start_yaw_deg.to_radians();
+            let (sx, sy) = match c.d_start {
+                DStart::Square => (ts.center_x + uniform(&mut rng, h), ts.center_y + uniform(&mut rng, h)),
+                DStart::Edges => {
+                    let edge = |rng: &mut ChaCha8Rng| {
+                        let u: f64 = rng.gen_range(0.0..=1.0);
+                        let sign = if rng.gen_bool(0.5) { 1.0 } else { -1.0 };
+                        sign * h * u.sqrt()
+                    };
+                    (ts.center_x + edge(&mut rng), ts.center_y + edge(&mut rng))
+                }
+                DStart::Object => {
+                    // An object placed uniformly over the task space and turned by φ sees the
+                    // centre at R(−φ)(centre − object); with the object back at its training
+                    // pose (the scene's, near the centre) that is the start.
+                    let (ox, oy) = (uniform(&mut rng, h), uniform(&mut rng, h));
+                    let phi = uniform(&mut rng, yr);
+                    let (s, co) = (-phi).sin_cos();
+                    (object[0] - co * ox + s * oy, object[1] - s * ox - co * oy)
+                }
+            };
+            let start = vertical(sx, sy, ts.start_height, by + uniform(&mut rng, yr));
             let target = vertical(
                 b.x + uniform(&mut rng, c.d_target_pos),
                 b.y + uniform(&mut rng, c.d_target_pos),
@@ -212,7 +321,9 @@ fn run_trajectory(
     index: usize,
 ) -> Result<Trajectory> {
     let bottleneck = setup.bottleneck();
-    let (start, targets) = trajectory_poses(&setup.name(), cfg, &bottleneck, kind, seed, index);
+    let (start, targets) = trajectory_poses(&setup.name(), cfg, &bottleneck, setup.object_pose(), kind, seed, index);
+    let node = crate::seeds::realism(seed, &setup.name()).child(kind_name(kind)).child(index);
+    cfg.world.realism.begin(scene.world(), cam, node);
     scene.reset_at(&start)?;
     let world = scene.world();
     world.settle();
@@ -276,6 +387,7 @@ pub fn collect_at_h(setup: &dyn Setup, cfg: &CollectSettings, n: usize, seed: u6
                 bv.z,
                 by + uniform(&mut rng, AT_H_YAW),
             );
+            cfg.world.realism.begin(s.world(), c, crate::seeds::realism(seed, &setup.name()).child("at-h").child(i));
             s.reset_at(&pose)?;
             let w = s.world();
             w.settle();
@@ -333,4 +445,65 @@ pub fn collect(
         return Err(Error::Invalid(format!("collection for {} produced no samples", setup.name())));
     }
     Ok(Dataset::from_parts(kind, size, cfg.channels, trajectories, images, samples, t0.elapsed().as_secs_f64()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::settings::TaskSpace;
+    use rand::SeedableRng;
+
+    /// The test's first views under the centre reading: camera above the centre at the
+    /// bottleneck's yaw, object uniform over the task space, yaw within ±45°.
+    fn first_views(n: usize) -> Vec<[f64; 3]> {
+        let ts = TaskSpace::default();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        (0..n)
+            .map(|_| {
+                let h = ts.size / 2.0;
+                [
+                    ts.center_x + rng.gen_range(-h..=h),
+                    ts.center_y + rng.gen_range(-h..=h),
+                    rng.gen_range(-0.785..=0.785),
+                ]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_square_misses_some_first_views_and_the_object_sampling_none() {
+        let ts = TaskSpace::default();
+        let train = [0.6, 0.0, 0.0];
+        let by = 0.3;
+        let start = vertical(ts.center_x, ts.center_y, ts.start_height, by);
+        let yr = 45f64.to_radians();
+        let views = first_views(2000);
+        let missed = |s: DStart| views.iter().filter(|t| !s.covers(&ts, yr, by, train, **t, &start)).count();
+        let sq = missed(DStart::Square);
+        // Turned corners leave the square: a few per cent up to a fifth of the views.
+        assert!(sq > 40 && sq < 500, "square misses {sq} of 2000");
+        assert_eq!(missed(DStart::Edges), sq, "edges has the square's support");
+        assert_eq!(missed(DStart::Object), 0);
+    }
+
+    #[test]
+    fn object_starts_are_first_views_of_some_test_pose() {
+        // Every start the object sampling draws is, in the training frame, the first view of a
+        // test pose the centre reading can draw: its support is exactly the test's.
+        let ts = TaskSpace::default();
+        let cfg = CollectSettings {
+            world: WorldSettings { task_space: ts.clone(), ..WorldSettings::default() },
+            collect: CollectConfig { d_start: DStart::Object, ..CollectConfig::default() },
+            wrist_size: 64,
+            channels: crate::sim::Channels::Rgb,
+        };
+        let b = vertical(0.62, 0.02, 0.1, 0.2);
+        for i in 0..300 {
+            let (s, _) = trajectory_poses("x", &cfg, &b, [0.6, 0.0, 0.0], Kind::D, 0, i);
+            let p = s.translation.vector;
+            let r = (p.x - 0.6).hypot(p.y);
+            assert!(r <= (ts.size / 2.0) * 2f64.sqrt() + 1e-9, "start {r} m from the object");
+            assert!(DStart::Object.covers(&ts, 45f64.to_radians(), 0.2, [0.6, 0.0, 0.0], [0.6, 0.0, 0.0], &s));
+        }
+    }
 }

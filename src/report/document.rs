@@ -179,30 +179,97 @@ pub struct Document {
     pub json: serde_json::Value,
 }
 
-/// How a run drew its test poses: the range and, per scene, the impossible draws it replaced.
+/// How a run drew its test poses: the reading and, per scene, the draws it replaced.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TestPoses {
-    /// `full` (the whole task space) or `inset` (shrunk by each object's footprint).
+    /// The reading of the paper's test poses (`inside` or `centre`; older runs' `full` reads as
+    /// `centre`).
     pub range: crate::tasks::poses::PoseRange,
-    /// Per scene: (reason, count) of the redrawn poses.
+    /// Per scene: (reason, count) of the redrawn (impossible) poses.
     pub redrawn: Vec<(String, Vec<(String, usize)>)>,
+    /// Per scene: draws replaced because the object stuck out of the task space (the inside
+    /// reading's support; empty for older runs and the centre reading).
+    #[serde(default)]
+    pub outside: Vec<(String, usize)>,
+    /// D's start sampling (`collect.d_start`) and, per scene, (test first views outside its
+    /// support, test poses): how much of the test D never showed f (empty for older runs).
+    #[serde(default)]
+    pub coverage: Option<Coverage>,
+}
+
+/// How much of a run's test first views D's start distribution holds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Coverage {
+    /// D's start sampling (`square`, `object`, `edges`).
+    pub d_start: String,
+    /// Per scene: (name, first views outside D's support, test poses).
+    pub uncovered: Vec<(String, usize, usize)>,
+}
+
+impl Coverage {
+    /// (outside, all) over every scene.
+    pub fn total(&self) -> (usize, usize) {
+        self.uncovered.iter().fold((0, 0), |(a, b), (_, u, n)| (a + u, b + n))
+    }
+
+    /// One sentence.
+    pub fn text(&self) -> String {
+        let (u, n) = self.total();
+        let per: Vec<String> = self.uncovered.iter().map(|(s, u, n)| format!("{s} {u}/{n}")).collect();
+        format!(
+            "D's coverage of the test (`collect.d_start: {}`): {u} of {n} first views ({:.0} %) pair an offset and a \
+             relative yaw that D's start distribution never holds ({})",
+            self.d_start,
+            100.0 * u as f64 / n.max(1) as f64,
+            per.join(", ")
+        )
+    }
 }
 
 impl TestPoses {
-    /// From a run's scenes (in order) and their redraws.
-    pub fn new(range: crate::tasks::poses::PoseRange, scenes: &[String], redrawn: &[Vec<(String, usize)>]) -> Self {
-        TestPoses { range, redrawn: scenes.iter().cloned().zip(redrawn.iter().cloned()).collect() }
+    /// From a run's scenes (in order), their redraws and their draws outside the reading.
+    pub fn new(
+        range: crate::tasks::poses::PoseRange,
+        scenes: &[String],
+        redrawn: &[Vec<(String, usize)>],
+        outside: &[usize],
+    ) -> Self {
+        TestPoses {
+            range,
+            redrawn: scenes.iter().cloned().zip(redrawn.iter().cloned()).collect(),
+            outside: scenes.iter().cloned().zip(outside.iter().copied()).collect(),
+            coverage: None,
+        }
+    }
+
+    /// With D's coverage: `uncovered` first views per scene, of `poses` each.
+    pub fn with_coverage(mut self, d_start: &str, uncovered: &[usize], poses: usize) -> Self {
+        let uncovered =
+            self.redrawn.iter().map(|(s, _)| s.clone()).zip(uncovered).map(|(s, &u)| (s, u, poses)).collect();
+        self.coverage = Some(Coverage { d_start: d_start.to_string(), uncovered });
+        self
     }
 
     /// One sentence for a table's introduction.
     pub fn text(&self) -> String {
         use crate::tasks::poses::{reasons_text, PoseRange};
         let range = match self.range {
-            PoseRange::Full => "object position uniform over the whole task space",
-            PoseRange::Inset => {
-                "object position uniform over the task space shrunk by each object's footprint radius (`--pose-range \
-                 inset`, easier than the paper's)"
+            PoseRange::Inside => {
+                "the whole object inside the 40 × 40 cm task space (`--pose-range inside`, the default reading: centre \
+                 uniform, a draw kept when the object's outline at the drawn yaw lies inside the square)"
             }
+            PoseRange::Centre => {
+                "the object's centre uniform over the whole task space (`--pose-range centre`, the stress reading: \
+                 objects near the edges stick out of it)"
+            }
+        };
+        let out: usize = self.outside.iter().map(|(_, k)| k).sum();
+        let outside = if out == 0 {
+            String::new()
+        } else {
+            let per: Vec<String> =
+                self.outside.iter().filter(|(_, k)| *k > 0).map(|(s, k)| format!("{s}: {k}")).collect();
+            format!("; {out} draws that stuck out of the task space were replaced ({})", per.join(", "))
         };
         let total: usize = self.redrawn.iter().flat_map(|(_, r)| r.iter().map(|(_, k)| k)).sum();
         let redrawn = if total == 0 {
@@ -216,7 +283,8 @@ impl TestPoses {
                 .collect();
             format!("{total} impossible draws were redrawn ({})", per.join("; "))
         };
-        format!("Test poses: {range}, yaw uniform over ±45° of the training pose; {redrawn}.")
+        let coverage = self.coverage.as_ref().map(|c| format!(" {}.", c.text())).unwrap_or_default();
+        format!("Test poses: {range}, yaw uniform over ±45° of the training pose{outside}; {redrawn}.{coverage}")
     }
 }
 

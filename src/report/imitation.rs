@@ -292,7 +292,11 @@ pub fn report(run: &ImitationRun, provenance: Provenance) -> Result<ImitationRep
         provenance,
         tasks: run.tasks.clone(),
         poses_per_task: run.poses,
-        test_poses: TestPoses::new(run.pose_range, &run.tasks, &run.redrawn),
+        test_poses: TestPoses::new(run.pose_range, &run.tasks, &run.redrawn, &run.outside).with_coverage(
+            run.d_start.name(),
+            &run.uncovered,
+            run.poses,
+        ),
         seeds: run.seeds.clone(),
         methods: rows,
         paper,

@@ -339,7 +339,11 @@ pub fn report(run: &ReachingRun, provenance: Provenance) -> Result<ReachingRepor
         provenance,
         objects: run.objects.clone(),
         poses_per_object: run.poses,
-        test_poses: TestPoses::new(run.pose_range, &run.objects, &run.redrawn),
+        test_poses: TestPoses::new(run.pose_range, &run.objects, &run.redrawn, &run.outside).with_coverage(
+            run.d_start.name(),
+            &run.uncovered,
+            run.poses,
+        ),
         seeds: run.seeds.clone(),
         methods: rows,
         paper,

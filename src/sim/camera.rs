@@ -115,6 +115,7 @@ fn single_thread_rasteriser() {
 pub struct Camera {
     renderer: Renderer,
     channels: Channels,
+    noise: Option<crate::sim::realism::ImageNoise>,
 }
 
 fn render_error(e: RenderError) -> Error {
@@ -159,7 +160,7 @@ impl Camera {
         let groups = [1, 1, 1, show_group3 as u8, 0, 0];
         let renderer =
             Renderer::new(model, cam_id, width, height, groups, channels == Channels::Rgbd).map_err(render_error)?;
-        Ok(Camera { renderer, channels })
+        Ok(Camera { renderer, channels, noise: None })
     }
 
     /// The wrist camera at `size`×`size`, RGB.
@@ -215,7 +216,7 @@ impl Camera {
         }
         self.renderer.render(data).map_err(render_error)?;
         let px = self.renderer.rgb();
-        match (self.channels, self.renderer.depth()) {
+        let r = match (self.channels, self.renderer.depth()) {
             (Channels::Rgb, _) => out.copy_from_slice(px),
             (Channels::Rgbd, Some(depth)) => {
                 for ((o, rgb), &d) in out.chunks_exact_mut(4).zip(px.chunks_exact(3)).zip(depth) {
@@ -226,8 +227,23 @@ impl Camera {
             (Channels::Rgbd, None) => {
                 return Err(Error::Render { message: "renderer returned no depth buffer".into(), hint: String::new() })
             }
+        };
+        if let Some(n) = &mut self.noise {
+            n.apply(out);
         }
-        Ok(())
+        Ok(r)
+    }
+
+    /// Adds `noise` (sensor noise and exposure, [`crate::sim::realism`]) to every image
+    /// [`Camera::render_into`] delivers from now on (`None`: the renderer's pixels as they are).
+    pub fn set_noise(&mut self, noise: Option<crate::sim::realism::ImageNoise>) {
+        self.noise = noise;
+    }
+
+    /// Displaces the camera from where the model puts it by `error`, in the camera's frame
+    /// (a camera that moved on its mount; `None`: back in place).
+    pub fn set_view_error(&mut self, error: Option<nalgebra::Isometry3<f64>>) {
+        self.renderer.set_view_error(error);
     }
 
     /// What [`Camera::render_into`] delivers per pixel.

@@ -144,6 +144,9 @@ pub struct Renderer {
     cull: bool,
     culled: u64,
     drawn: u64,
+    /// The camera's error in its own frame (MuJoCo's: x right, y up, looking along −z), applied
+    /// to the scene's OpenGL cameras after every update.
+    view_error: Option<nalgebra::Isometry3<f64>>,
 }
 
 impl Renderer {
@@ -187,7 +190,14 @@ impl Renderer {
             cull: true,
             culled: 0,
             drawn: 0,
+            view_error: None,
         })
+    }
+
+    /// Displaces the camera by `error` in its own frame from now on (`None`: where the model puts
+    /// it).
+    pub fn set_view_error(&mut self, error: Option<nalgebra::Isometry3<f64>>) {
+        self.view_error = error;
     }
 
     /// Turns culling off (every geom drawn, as MuJoCo's own renderer does) or back on.
@@ -212,6 +222,13 @@ impl Renderer {
             return Err(RenderError::OtherModel);
         }
         self.scene.update(data, &self.option, &MjvPerturb::default(), &mut self.camera);
+        if let Some(e) = &self.view_error {
+            // SAFETY: the scene was just updated; only its two eye cameras' poses change.
+            let s = unsafe { self.scene.ffi_mut() };
+            for cam in s.camera.iter_mut() {
+                displace(cam, e);
+            }
+        }
         if self.cull {
             if let Some(rbound) = &self.rbound {
                 // SAFETY: the scene was just updated; `cull` only drops entries of its geom
@@ -270,6 +287,20 @@ impl Drop for Renderer {
             ManuallyDrop::drop(&mut self.gl);
         }
     }
+}
+
+/// Moves an OpenGL camera by `e`, given in the camera's own frame (x = forward × up, y = up,
+/// z = −forward).
+fn displace(cam: &mut mujoco_rs::mujoco_c::mjvGLCamera, e: &nalgebra::Isometry3<f64>) {
+    use nalgebra::{Matrix3, Vector3};
+    let v = |a: [f32; 3]| Vector3::new(a[0] as f64, a[1] as f64, a[2] as f64);
+    let (f, u) = (v(cam.forward).normalize(), v(cam.up).normalize());
+    let r = Matrix3::from_columns(&[f.cross(&u), u, -f]);
+    let pos = v(cam.pos) + r * e.translation.vector;
+    let turned = r * e.rotation.to_rotation_matrix().matrix();
+    let (f2, u2) = (-turned.column(2).into_owned(), turned.column(1).into_owned());
+    let out = |x: Vector3<f64>| [x.x as f32, x.y as f32, x.z as f32];
+    (cam.pos, cam.forward, cam.up) = (out(pos), out(f2), out(u2));
 }
 
 /// Whether a geom outside the view can never change a pixel in it: no shadow-casting light

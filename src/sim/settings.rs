@@ -20,6 +20,8 @@ pub struct WorldSettings {
     pub ik: IkOptions,
     /// The task space.
     pub task_space: TaskSpace,
+    /// What a real robot adds (all off by default).
+    pub realism: crate::sim::realism::RealismConfig,
 }
 
 /// Physics and control timing.

@@ -57,6 +57,8 @@ pub struct World {
     gripper_cmd: f64,
     control_steps: u64,
     recording: Option<Recording>,
+    /// Where the tcp lands relative to where the arm believes it is (`None`: exactly there).
+    tcp_error: Option<Pose>,
 }
 
 impl World {
@@ -112,6 +114,7 @@ impl World {
             gripper_cmd: GRIPPER_OPEN,
             control_steps: 0,
             recording: None,
+            tcp_error: None,
         };
         w.reset();
         Ok(w)
@@ -168,13 +171,30 @@ impl World {
         self.q_prev = *q;
         self.write_ctrl(1.0);
         self.data.forward();
-        self.pose_cmd = self.arm.tcp_pose(&self.data);
+        self.pose_cmd = self.tcp_pose();
+    }
+
+    /// Sets the actuation error of the coming trajectory or episode
+    /// ([`crate::sim::realism::RealismConfig::actuation_error`]): from now on the tcp lands at
+    /// `belief · error` when commanded to `belief`, and [`World::tcp_pose`] reports the belief.
+    /// `None` puts the arm back exactly where it is told. Set it before the teleport.
+    pub fn set_tcp_error(&mut self, error: Option<Pose>) {
+        self.tcp_error = error;
+    }
+
+    /// Where the tcp physically lands when commanded to `belief`.
+    fn landing(&self, belief: &Pose) -> Pose {
+        match &self.tcp_error {
+            Some(e) => belief * e,
+            None => *belief,
+        }
     }
 
     /// Kinematic teleport of the tcp to `pose` (IK from home). Errors if IK does not converge.
     pub fn teleport(&mut self, pose: &Pose) -> Result<IkOutcome> {
         let home = Joints::from(HOME);
-        let out = ik::solve(&mut self.kin, &home, pose, &home, &self.cfg.ik);
+        let landing = self.landing(pose);
+        let out = ik::solve(&mut self.kin, &home, &landing, &home, &self.cfg.ik);
         if !out.converged {
             return Err(Error::Motion(format!(
                 "IK cannot reach {:?} (error {:.2} mm, {:.3}°)",
@@ -245,7 +265,8 @@ impl World {
     /// joint speeds limited) and steps the physics once.
     pub fn step_toward(&mut self, target: &Pose) -> StepReport {
         let posture = Joints::from(HOME);
-        let out = ik::solve(&mut self.kin, &self.q_cmd, target, &posture, &self.cfg.ik);
+        let landing = self.landing(target);
+        let out = ik::solve(&mut self.kin, &self.q_cmd, &landing, &posture, &self.cfg.ik);
         let dt = self.dt();
         let mut dq = out.q - self.q_cmd;
         // One common scale for every joint keeps the tcp on its path (to first order) while the
@@ -308,8 +329,18 @@ impl World {
         self.gripper_cmd
     }
 
-    /// The measured tcp pose T_RE.
+    /// The measured tcp pose T_RE: what the arm believes (its encoders and kinematics), the
+    /// truth unless an actuation error is set ([`World::set_tcp_error`]).
     pub fn tcp_pose(&self) -> Pose {
+        match &self.tcp_error {
+            Some(e) => self.arm.tcp_pose(&self.data) * e.inverse(),
+            None => self.arm.tcp_pose(&self.data),
+        }
+    }
+
+    /// The tcp's true pose, where it physically is: [`World::tcp_pose`] unless an actuation
+    /// error is set. Errors against the truth are measured on this.
+    pub fn true_tcp_pose(&self) -> Pose {
         self.arm.tcp_pose(&self.data)
     }
 

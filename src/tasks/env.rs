@@ -222,7 +222,7 @@ impl TaskEnv {
         self.world.set_gripper(gripper);
         self.world.teleport(tcp)?;
         if let Some(t) = &self.tool {
-            let p = self.world.tcp_pose();
+            let p = self.world.true_tcp_pose();
             write_free(&mut self.world.data, t.qpos, t.dof, &p);
             self.world.data.eq_active_mut()[t.weld] = true;
         }
@@ -320,6 +320,12 @@ impl TaskEnv {
     /// Lowest point (m above the table) of the held tool, if any.
     pub fn tool_bottom(&self) -> Option<f64> {
         self.tool.as_ref().map(|t| self.body_extent(t.body).0)
+    }
+
+    /// The fixture's outline on the table, in the task frame (its subtree's geoms; the test
+    /// poses' "inside" reading).
+    pub fn fixture_outline(&self) -> crate::sim::outline::Outline {
+        crate::sim::outline::Outline::of_body(self.world.model(), self.fixture_body)
     }
 
     /// The fixture body id.

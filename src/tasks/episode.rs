@@ -211,17 +211,11 @@ pub fn sample_object_poses(
     checks: PoseChecks,
 ) -> Result<DrawnPoses> {
     let (name, footprint) = (env.task().name().to_string(), env.task().spec().footprint);
-    if range == PoseRange::Inset && ts.size / 2.0 < footprint {
-        return Err(Error::Invalid(format!(
-            "task '{name}': its footprint (radius {:.0} mm) does not fit the {:.0} cm task space",
-            footprint * 1e3,
-            ts.size * 100.0
-        )));
-    }
+    let outline = env.fixture_outline();
     let mut rng = crate::tasks::poses::rng_for(seed, &name);
     let dt = 1.0 / demo.control_hz;
     let opts = EpisodeOptions::default();
-    poses::draw(&mut rng, ts, range.half_width(ts, footprint), n, &format!("task '{name}'"), |p| {
+    poses::draw(&mut rng, ts, range, &outline, n, &format!("task '{name}'"), |p| {
         let b = demo.bottleneck(p);
         if let Some(why) = poses::impossible(&mut env.world, ts, p, footprint, &b, &poses::demo_path(demo, &b, dt, 10))
         {

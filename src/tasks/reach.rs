@@ -29,12 +29,13 @@ use std::f64::consts::FRAC_PI_4;
 use std::path::{Path, PathBuf};
 
 use mujoco_rs::prelude::*;
-use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use sha2::{Digest, Sha256};
 
 use crate::error::{Error, Result};
+use crate::sim::outline::{self, local_pose, Outline};
 use crate::sim::pose::{vertical, Pose};
 use crate::sim::scene;
 use crate::sim::settings::WorldSettings;
@@ -182,25 +183,8 @@ impl ObjectHandle {
         Ok(h)
     }
 
-    /// The pose of `b`'s frame in the object frame, if `b` is the object body or below it.
-    fn body_in_object(&self, model: &MjModel, b: usize) -> Option<Isometry3<f64>> {
-        let parents = model.body_parentid();
-        let mut t = Isometry3::identity();
-        let mut b = b;
-        loop {
-            if b == self.body {
-                return Some(t);
-            }
-            if b == 0 {
-                return None;
-            }
-            t = local_pose(&model.body_pos()[b], &model.body_quat()[b]) * t;
-            b = parents[b] as usize;
-        }
-    }
-
     fn holds(&self, model: &MjModel, b: usize) -> bool {
-        self.body_in_object(model, b).is_some()
+        outline::body_in(model, self.body, b).is_some()
     }
 
     /// The object's extent in its own frame: mesh geoms by their vertices, other geoms by their
@@ -208,50 +192,17 @@ impl ObjectHandle {
     pub fn extent(&self, model: &MjModel) -> Extent {
         let mut lo = Vector3::repeat(f64::INFINITY);
         let mut hi = Vector3::repeat(f64::NEG_INFINITY);
-        let (aabb, pos, quat) = (model.geom_aabb(), model.geom_pos(), model.geom_quat());
-        let (types, dataid) = (model.geom_type(), model.geom_dataid());
-        let (vadr, vnum, verts) = (model.mesh_vertadr(), model.mesh_vertnum(), model.mesh_vert());
-        for (g, &b) in model.geom_bodyid().iter().enumerate() {
-            let Some(tb) = self.body_in_object(model, b as usize) else { continue };
-            let t = tb * local_pose(&pos[g], &quat[g]);
-            let mut add = |p: Point3<f64>| {
-                let p = t * p;
-                lo = lo.inf(&p.coords);
-                hi = hi.sup(&p.coords);
-            };
-            if types[g] == MjtGeomBase::mjGEOM_MESH && dataid[g] >= 0 {
-                // A mesh's own vertices (in the geom frame), not the box around its inertia box.
-                let m = dataid[g] as usize;
-                let (a, n) = (vadr[m] as usize, vnum[m] as usize);
-                for v in &verts[a..a + n] {
-                    add(Point3::new(v[0] as f64, v[1] as f64, v[2] as f64));
-                }
-                continue;
-            }
-            let c = Vector3::new(aabb[g][0], aabb[g][1], aabb[g][2]);
-            let h = Vector3::new(aabb[g][3], aabb[g][4], aabb[g][5]);
-            for k in 0..8 {
-                let s = Vector3::new(sign(k & 1), sign(k & 2), sign(k & 4));
-                add(Point3::from(c + h.component_mul(&s)));
-            }
+        for p in outline::subtree_points(model, self.body) {
+            lo = lo.inf(&p.coords);
+            hi = hi.sup(&p.coords);
         }
         Extent { footprint: Footprint { min_x: lo.x, min_y: lo.y, max_x: hi.x, max_y: hi.y }, top: hi.z }
     }
-}
 
-fn sign(bit: usize) -> f64 {
-    if bit != 0 {
-        1.0
-    } else {
-        -1.0
+    /// The object's outline on the table, in its own frame.
+    pub fn outline(&self, model: &MjModel) -> Outline {
+        Outline::of_body(model, self.body)
     }
-}
-
-fn local_pose(p: &[f64; 3], q: &[f64; 4]) -> Isometry3<f64> {
-    Isometry3::from_parts(
-        Translation3::new(p[0], p[1], p[2]),
-        UnitQuaternion::from_quaternion(Quaternion::new(q[0], q[1], q[2], q[3])),
-    )
 }
 
 /// One reaching object: a name and the scene file that holds it.
@@ -434,6 +385,11 @@ pub fn object_pose(world: &World) -> Result<Pose> {
 /// The object's footprint and top height, in the object frame (see the module docs).
 pub fn extent(world: &World) -> Result<Extent> {
     Ok(ObjectHandle::new(world.model())?.extent(world.model()))
+}
+
+/// The object's outline on the table, in the object frame (the test poses' "inside" reading).
+pub fn outline(world: &World) -> Result<Outline> {
+    Ok(ObjectHandle::new(world.model())?.outline(world.model()))
 }
 
 /// The object's footprint in the object frame.

@@ -46,6 +46,8 @@ pub trait Setup: Sync {
     fn new_scene(&self, cfg: &WorldSettings) -> Result<Box<dyn Scene>>;
     /// The bottleneck T_RB at the training pose (vertical).
     fn bottleneck(&self) -> Pose;
+    /// The object's training pose on the table (x, y m, yaw rad).
+    fn object_pose(&self) -> [f64; 3];
     /// A fingerprint of every file that changes the scene's images or physics (the scene, its
     /// shared parts, textures and meshes, the demo or the user's object file), for cache keys.
     fn fingerprint(&self) -> String;
@@ -84,6 +86,7 @@ pub fn scene_fingerprint(scene: &Path, extra: Option<&Path>) -> String {
 pub struct ReachSetup {
     obj: ReachObject,
     bottleneck: Pose,
+    object_pose: [f64; 3],
     fingerprint: String,
 }
 
@@ -93,7 +96,10 @@ impl ReachSetup {
         let world = obj.load(cfg)?;
         let bottleneck = reach::bottleneck_in_world(&world, bottleneck_seed)?;
         let fingerprint = scene_fingerprint(obj.scene(), obj.source());
-        Ok(ReachSetup { obj, bottleneck, fingerprint })
+        let o = reach::object_pose(&world)?;
+        let t = o.translation.vector;
+        let object_pose = [t.x, t.y, crate::sim::pose::yaw_of(&o.rotation)];
+        Ok(ReachSetup { obj, bottleneck, object_pose, fingerprint })
     }
 
     /// The object.
@@ -116,6 +122,9 @@ impl Setup for ReachSetup {
     }
     fn bottleneck(&self) -> Pose {
         self.bottleneck
+    }
+    fn object_pose(&self) -> [f64; 3] {
+        self.object_pose
     }
     fn fingerprint(&self) -> String {
         self.fingerprint.clone()
@@ -173,6 +182,10 @@ impl Setup for TaskSetup {
     }
     fn bottleneck(&self) -> Pose {
         self.demo.bottleneck_in_robot
+    }
+    fn object_pose(&self) -> [f64; 3] {
+        let o = &self.demo.object_training_pose;
+        [o.x, o.y, o.yaw]
     }
     fn fingerprint(&self) -> String {
         self.fingerprint.clone()
