@@ -67,7 +67,13 @@ pub const STREAMS: &[(&str, &str, &str)] = &[
         "test pose i's actuation error and image noise, every method alike",
     ),
     ("realism/{scene}/camera", "training seed", "the wrist camera's error at test, the same for every episode"),
+    ("report/{label}", "0", "a report's bootstrap resamples and sign flips for the comparison {label}"),
 ];
+
+/// The seed of a report's comparison `label` (its bootstrap and sign-flip draws).
+pub fn report(label: &str) -> u64 {
+    Seed::root(0).child("report").child(label).value()
+}
 
 /// The node `realism/{scene}` of a training seed (children `D/{i}`, `E/{i}`, `at-h/{i}`,
 /// `episode/{i}`, `camera`), drawn only where a `realism` setting is on.

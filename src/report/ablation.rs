@@ -58,6 +58,13 @@ pub struct LevelSummary {
     pub at_h: Option<([f64; 3], [f64; 3])>,
     /// Collection and training time of the level's new units, s.
     pub train_s: f64,
+    /// Test first views outside D's support, of all test poses (0 of 0 for older runs).
+    #[serde(default, skip_serializing_if = "no_poses")]
+    pub uncovered: (usize, usize),
+}
+
+fn no_poses(u: &(usize, usize)) -> bool {
+    u.1 == 0
 }
 
 /// One factor's summary.
@@ -155,7 +162,7 @@ fn summarise(l: &LevelRun, base: &LevelRun, is_base: bool, objects: &[String], s
                     "mm",
                     &p,
                     false,
-                    0xAB1B,
+                    crate::seeds::report(&format!("ablation/{}/{}", l.level.label, m.name())),
                 )
             })
             .collect()
@@ -170,6 +177,7 @@ fn summarise(l: &LevelRun, base: &LevelRun, is_base: bool, objects: &[String], s
         methods,
         against_base,
         at_h,
+        uncovered: (l.run.uncovered.iter().sum(), l.run.poses * l.run.objects.len()),
         train_s: l.run.stages.iter().filter(|(s, _)| s != "evaluate").map(|(_, t)| t).sum(),
     }
 }
@@ -256,17 +264,29 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
     for f in &r.factors {
         s.push_str(&format!("## {} — {}\n\n", f.name, f.what));
         let at_h = f.levels.iter().any(|l| l.at_h.is_some());
-        s.push_str("| level | f val | ");
-        for m in METHODS {
-            s.push_str(&format!("{} mm | {} ° | ", m.name(), m.name()));
+        // D's coverage, where the run measured it (older runs did not).
+        let cover = f.levels.iter().any(|l| l.uncovered.1 > 0);
+        s.push_str(if cover { "| level | f val | first views outside D | " } else { "| level | f val | " });
+        // The methods the run measured (older runs had fewer than today's METHODS).
+        let names: Vec<&str> =
+            f.levels.first().map(|l| l.methods.iter().map(|m| m.method.as_str()).collect()).unwrap_or_default();
+        for m in &names {
+            s.push_str(&format!("{m} mm | {m} ° | "));
         }
         s.push_str(if at_h { "f at h | g at h | " } else { "" });
         s.push_str("vs base: position error, mm | built here, s |\n|");
-        s.push_str(&" --- |".repeat(2 + 2 * METHODS.len() + if at_h { 2 } else { 0 } + 2));
+        s.push_str(&" --- |".repeat(2 + cover as usize + 2 * names.len() + if at_h { 2 } else { 0 } + 2));
         s.push('\n');
         for l in &f.levels {
             let v = |a: &[f64; 3]| format!("{:.1}, {:.1}, {:.1}", a[0], a[1], a[2]);
-            s.push_str(&format!("| {}{} | {} | ", l.label, if l.base { " (*base*)" } else { "" }, v(&l.f_val_rms)));
+            let (u, n) = l.uncovered;
+            let cell = if cover { format!("{u} of {n} | ") } else { String::new() };
+            s.push_str(&format!(
+                "| {}{} | {} | {cell}",
+                l.label,
+                if l.base { " (*base*)" } else { "" },
+                v(&l.f_val_rms)
+            ));
             for m in &l.methods {
                 s.push_str(&format!("{} | {} | ", m.pos_mm.text(), m.ori_deg.text()));
             }
@@ -279,7 +299,7 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
             let vs: Vec<String> = l
                 .against_base
                 .iter()
-                .zip(METHODS)
+                .zip(&names)
                 .map(|(c, m)| {
                     let word = match c.verdict {
                         crate::report::stats::Verdict::Holds => "lower",
@@ -288,7 +308,7 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
                     };
                     format!(
                         "{}: {:+.1} [{:+.1}, {:+.1}], p = {} ({word})",
-                        m.name(),
+                        m,
                         c.effect,
                         c.interval.0,
                         c.interval.1,
@@ -342,7 +362,9 @@ pub fn write(r: &AblationReport, out: &Path, stem: &str) -> Result<()> {
     let json = serde_json::to_vec_pretty(r).map_err(|e| crate::error::Error::Invalid(e.to_string()))?;
     write_atomic(&out.join(format!("{stem}.json")), &json)?;
     if let Some(d) = r.factors.iter().find(|f| f.name == "d-size") {
-        let series: Vec<crate::report::figure::Series> = METHODS
+        let names: Vec<String> =
+            d.levels.first().map(|l| l.methods.iter().map(|m| m.method.clone()).collect()).unwrap_or_default();
+        let series: Vec<crate::report::figure::Series> = names
             .iter()
             .enumerate()
             .map(|(k, m)| {
@@ -358,7 +380,7 @@ pub fn write(r: &AblationReport, out: &Path, stem: &str) -> Result<()> {
                         )
                     })
                     .collect();
-                (m.name().to_string(), pts)
+                (m.clone(), pts)
             })
             .collect();
         crate::report::figure::curve(

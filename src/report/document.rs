@@ -34,14 +34,96 @@ pub struct Finding {
     pub comparisons: Vec<Comparison>,
     /// The same comparisons scene by scene (task or object), for the detail section.
     pub per_scene: Vec<Comparison>,
+    /// The same comparisons within each ring of the object's offset from the task space's
+    /// centre ([`crate::tasks::poses::RINGS`]): `per_ring[i][r]` is comparison `i` in ring `r`
+    /// (empty for older runs).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub per_ring: Vec<Vec<Comparison>>,
 }
+
+/// One comparison of a finding: over everything, scene by scene, ring by ring.
+pub type Parts = (Comparison, Vec<Comparison>, Vec<Comparison>);
 
 impl Finding {
     /// Decides a finding from its comparisons.
     pub fn new(claim: &str, evidence: String, comparisons: Vec<Comparison>, per_scene: Vec<Comparison>) -> Finding {
         let verdict = Verdict::all(&comparisons.iter().map(|c| c.verdict).collect::<Vec<_>>());
-        Finding { claim: claim.to_string(), verdict, evidence, comparisons, per_scene }
+        Finding { claim: claim.to_string(), verdict, evidence, comparisons, per_scene, per_ring: vec![] }
     }
+
+    /// Decides a finding from its parts (each comparison overall, per scene, per ring).
+    pub fn from_parts(claim: &str, evidence: String, parts: Vec<Parts>) -> Finding {
+        let mut all = Vec::new();
+        let mut per_scene = Vec::new();
+        let mut per_ring = Vec::new();
+        for (a, s, r) in parts {
+            all.push(a);
+            per_scene.extend(s);
+            per_ring.push(r);
+        }
+        Finding { per_ring, ..Finding::new(claim, evidence, all, per_scene) }
+    }
+}
+
+/// `one` applied to the pairs of each ring ([`crate::tasks::poses::RINGS`]); `pairs` holds
+/// (ring, pair). `one` gets the ring's label.
+pub fn per_ring(
+    pairs: &[(usize, crate::report::stats::Pair)],
+    one: impl Fn(&str, &[crate::report::stats::Pair]) -> Comparison,
+) -> Vec<Comparison> {
+    crate::tasks::poses::RINGS
+        .iter()
+        .enumerate()
+        .map(|(r, (label, _, _))| {
+            let p: Vec<_> = pairs.iter().filter(|(k, _)| *k == r).map(|(_, p)| *p).collect();
+            if p.is_empty() {
+                return Comparison {
+                    what: label.to_string(),
+                    effect: 0.0,
+                    unit: String::new(),
+                    interval: (0.0, 0.0),
+                    p: 1.0,
+                    test: "no pairs".into(),
+                    pairs: 0,
+                    verdict: crate::report::stats::Verdict::Inconclusive,
+                };
+            }
+            one(label, &p)
+        })
+        .collect()
+}
+
+/// The ring comparisons of `findings` as a table: one row per comparison, one column per ring
+/// (effect [interval], p, verdict), so a reader sees where a method breaks.
+pub fn per_ring_table(findings: &[Finding]) -> Option<Table> {
+    use crate::tasks::poses::RINGS;
+    if findings.iter().all(|f| f.per_ring.is_empty()) {
+        return None;
+    }
+    let mut t = Table::new(std::iter::once("comparison".to_string()).chain(RINGS.iter().map(|r| r.0.to_string())));
+    for f in findings {
+        for (c, rings) in f.comparisons.iter().zip(&f.per_ring) {
+            let mut row = vec![c.what.clone()];
+            for r in rings {
+                row.push(if r.pairs == 0 {
+                    "no pairs".into()
+                } else {
+                    format!(
+                        "{:+.1} {} [{:+.1}, {:+.1}], p {}, {} ({} pairs)",
+                        r.effect,
+                        r.unit,
+                        r.interval.0,
+                        r.interval.1,
+                        fmt_p(r.p),
+                        r.verdict.text(),
+                        r.pairs
+                    )
+                });
+            }
+            t.push(row);
+        }
+    }
+    Some(t)
 }
 
 /// A comparison in words: "VS+C − VS: +1.3 pp [−5.0, +7.5], p = 0.82 (exact McNemar, ...)".
@@ -189,11 +271,11 @@ pub struct TestPoses {
     pub redrawn: Vec<(String, Vec<(String, usize)>)>,
     /// Per scene: draws replaced because the object stuck out of the task space (the inside
     /// reading's support; empty for older runs and the centre reading).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub outside: Vec<(String, usize)>,
     /// D's start sampling (`collect.d_start`) and, per scene, (test first views outside its
     /// support, test poses): how much of the test D never showed f (empty for older runs).
-    #[serde(default)]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub coverage: Option<Coverage>,
 }
 
@@ -333,6 +415,14 @@ impl Document {
                  95 %, not corrected for the number of comparisons: read them as where an effect comes from, not as \
                  findings of their own).\n\n{}",
                 per_scene_table(&self.findings).markdown()
+            ));
+        }
+        if let Some(t) = per_ring_table(&self.findings) {
+            md.push_str(&format!(
+                "\n## The findings' comparisons by the object's offset from the task space's centre\n\nThe same paired \
+                 tests within each ring of the object's larger offset (|x| or |y|) from the task space's centre, so a \
+                 reader sees where a method breaks (each ring at 95 %, not corrected for the number of comparisons).\n\n{}",
+                t.markdown()
             ));
         }
         for (h, body) in &self.sections {

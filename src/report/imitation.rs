@@ -12,8 +12,9 @@ use crate::bench::imitation::ImMethod;
 use crate::bench::imitation::{Episode, ImitationRun, NetErrors};
 use crate::error::Result;
 use crate::estimate::wilson95;
+use crate::report::document::{per_ring, Parts};
 use crate::report::paper::{self, ImitationRow, Named, PaperTable};
-use crate::report::stats::{compare_success, compare_values, sample_sd, Comparison, Pair};
+use crate::report::stats::{compare_success, compare_values, sample_sd, Pair};
 use crate::report::{fmt0, fmt1, Document, Finding, Provenance, Table, TestPoses};
 
 /// One training seed's success per task and its average.
@@ -116,8 +117,15 @@ fn method_row(name: &str, episodes: &[Episode], tasks: &[String], seeds: &[u64])
     MethodRow { name: name.to_string(), success_pct, wilson95_pct, seed_sd_pct, average, average_seed_sd, per_seed }
 }
 
-/// Matched pairs of methods `a` and `b`: the same task, training seed and pose; success as 0/1.
-fn success_pairs(episodes: &[Episode], tasks: &[String], seeds: &[u64], a: &str, b: &str) -> Vec<Pair> {
+/// The ring of an episode's object offset from the task space's centre.
+fn ring_of(ts: &crate::sim::settings::TaskSpace, e: &Episode) -> usize {
+    crate::tasks::poses::ring(crate::tasks::poses::offset(ts, e.object[0], e.object[1]))
+}
+
+/// Matched pairs of methods `a` and `b`: the same task, training seed and pose; success as 0/1;
+/// each with its ring.
+fn success_pairs(run: &ImitationRun, a: &str, b: &str) -> Vec<(usize, Pair)> {
+    let (episodes, tasks, seeds) = (&run.episodes, &run.tasks, &run.seeds);
     let key = |e: &Episode| (e.task.clone(), e.seed, e.pose);
     let bs: BTreeMap<_, bool> = episodes.iter().filter(|e| e.method == b).map(|e| (key(e), e.success)).collect();
     episodes
@@ -125,20 +133,25 @@ fn success_pairs(episodes: &[Episode], tasks: &[String], seeds: &[u64], a: &str,
         .filter(|e| e.method == a)
         .filter_map(|e| {
             let other = *bs.get(&key(e))?;
-            Some(Pair {
-                stratum: tasks.iter().position(|t| *t == e.task)?,
-                seed: seeds.iter().position(|s| *s == e.seed)?,
-                a: e.success as u8 as f64,
-                b: other as u8 as f64,
-            })
+            Some((
+                ring_of(&run.task_space, e),
+                Pair {
+                    stratum: tasks.iter().position(|t| *t == e.task)?,
+                    seed: seeds.iter().position(|s| *s == e.seed)?,
+                    a: e.success as u8 as f64,
+                    b: other as u8 as f64,
+                },
+            ))
         })
         .collect()
 }
 
-/// `b` succeeds more often than `a`: over all tasks, and task by task.
-fn better(episodes: &[Episode], tasks: &[String], seeds: &[u64], a: &str, b: &str) -> (Comparison, Vec<Comparison>) {
-    let pairs = success_pairs(episodes, tasks, seeds, a, b);
-    let seed = crate::hash::sub_seed(0, &format!("{a}/{b}"));
+/// `b` succeeds more often than `a`: over all tasks, task by task and ring by ring.
+fn better(run: &ImitationRun, a: &str, b: &str) -> Parts {
+    let tasks = &run.tasks;
+    let ringed = success_pairs(run, a, b);
+    let pairs: Vec<Pair> = ringed.iter().map(|(_, p)| *p).collect();
+    let seed = crate::seeds::report(&format!("{a}/{b}"));
     let all = compare_success(&format!("{b} − {a}, all tasks"), &pairs, true, seed);
     let per = tasks
         .iter()
@@ -148,35 +161,37 @@ fn better(episodes: &[Episode], tasks: &[String], seeds: &[u64], a: &str, b: &st
             compare_success(&format!("{b} − {a}, {t}"), &p, true, seed)
         })
         .collect();
-    (all, per)
+    let rings = per_ring(&ringed, |ring, p| compare_success(&format!("{b} − {a}, {ring}"), p, true, seed));
+    (all, per, rings)
 }
 
-/// Pairs (error at h before g's correction, after it) of `method`'s episodes: horizontal mm.
-fn correction_pairs(episodes: &[Episode], tasks: &[String], seeds: &[u64], method: &str) -> Vec<Pair> {
-    episodes
+/// Pairs (error at h before g's correction, after it) of `method`'s episodes: horizontal mm;
+/// each with its ring.
+fn correction_pairs(run: &ImitationRun, method: &str) -> Vec<(usize, Pair)> {
+    run.episodes
         .iter()
         .filter(|e| e.method == method)
         .filter_map(|e| {
-            Some(Pair {
-                stratum: tasks.iter().position(|t| *t == e.task)?,
-                seed: seeds.iter().position(|s| *s == e.seed)?,
-                a: e.before_correction?[0],
-                b: e.error_h_mm,
-            })
+            Some((
+                ring_of(&run.task_space, e),
+                Pair {
+                    stratum: run.tasks.iter().position(|t| *t == e.task)?,
+                    seed: run.seeds.iter().position(|s| *s == e.seed)?,
+                    a: e.before_correction?[0],
+                    b: e.error_h_mm,
+                },
+            ))
         })
         .collect()
 }
 
 /// g's correction lowers the horizontal error at h in `method`'s episodes: over all tasks, and
 /// task by task (stratified sign-flip test, bootstrap interval).
-fn correction_lowers(
-    episodes: &[Episode],
-    tasks: &[String],
-    seeds: &[u64],
-    method: &str,
-) -> (Comparison, Vec<Comparison>) {
-    let pairs = correction_pairs(episodes, tasks, seeds, method);
-    let seed = crate::hash::sub_seed(0, &format!("{method}/before-after"));
+fn correction_lowers(run: &ImitationRun, method: &str) -> Parts {
+    let tasks = &run.tasks;
+    let ringed = correction_pairs(run, method);
+    let pairs: Vec<Pair> = ringed.iter().map(|(_, p)| *p).collect();
+    let seed = crate::seeds::report(&format!("{method}/before-after"));
     let what = |scope: &str| format!("error at h after − before g, {method}, {scope}");
     let all = compare_values(&what("all tasks"), "mm", &pairs, false, seed);
     let per = tasks
@@ -187,7 +202,8 @@ fn correction_lowers(
             compare_values(&what(t), "mm", &p, false, seed)
         })
         .collect();
-    (all, per)
+    let rings = per_ring(&ringed, |ring, p| compare_values(&what(ring), "mm", p, false, seed));
+    (all, per, rings)
 }
 
 /// The paper's Table II findings, each decided by exact McNemar tests on the paired episodes
@@ -200,11 +216,8 @@ pub fn findings(rows: &[MethodRow], paper: &[PaperRow], run: &ImitationRun) -> V
     let (pvs, pvsc, pfi, pfic) = (pav(vs_n), pav(vsc_n), pav(fi_n), pav(fic_n));
     let mut out = Vec::new();
     let (Some(vs), Some(vsc), Some(fi), Some(fic)) = (avg(vs_n), avg(vsc_n), avg(fi_n), avg(fic_n)) else { return out };
-    let cmp = |a: &str, b: &str| better(&run.episodes, &run.tasks, &run.seeds, a, b);
-    let finding = |claim: &str, evidence: String, parts: Vec<(Comparison, Vec<Comparison>)>| {
-        let (all, per): (Vec<_>, Vec<_>) = parts.into_iter().unzip();
-        Finding::new(claim, evidence, all, per.into_iter().flatten().collect())
-    };
+    let cmp = |a: &str, b: &str| better(run, a, b);
+    let finding = |claim: &str, evidence: String, parts: Vec<Parts>| Finding::from_parts(claim, evidence, parts);
     out.push(finding(
         "The last-inch correction raises success (with Visual Servoing and with Filtering)",
         format!(
@@ -237,7 +250,7 @@ pub fn findings(rows: &[MethodRow], paper: &[PaperRow], run: &ImitationRun) -> V
             .collect();
         v.iter().sum::<f64>() / v.len().max(1) as f64
     };
-    let lowers = |m: &str| correction_lowers(&run.episodes, &run.tasks, &run.seeds, m);
+    let lowers = |m: &str| correction_lowers(run, m);
     out.push(finding(
         "g's correction lowers the error at the bottleneck height (its premise)",
         format!(

@@ -10,9 +10,11 @@ use serde::{Deserialize, Serialize};
 use crate::bench::reaching::{Episode, ObjectInfo, ReachingRun};
 use crate::error::Result;
 use crate::estimate::Summary;
+use crate::report::document::{per_ring, Parts};
 use crate::report::paper::{self, Named};
-use crate::report::stats::{compare_noninferior, compare_values, sample_sd, Comparison, Pair};
+use crate::report::stats::{compare_noninferior, compare_values, sample_sd, Pair};
 use crate::report::{fmt1, Document, Finding, Provenance, Table, TestPoses};
+use crate::tasks::poses;
 
 /// Mean / min / max.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -156,8 +158,9 @@ pub fn table(episodes: &[Episode], objects: &[String], methods: &[String], seeds
         .collect()
 }
 
-/// Matched pairs of methods `a` and `b` (same object, training seed and pose) of `value`.
-fn value_pairs(run: &ReachingRun, a: &str, b: &str, value: fn(&Episode) -> f64) -> Vec<Pair> {
+/// Matched pairs of methods `a` and `b` (same object, training seed and pose) of `value`, each
+/// with the ring of its object's offset from the task space's centre.
+fn value_pairs(run: &ReachingRun, a: &str, b: &str, value: fn(&Episode) -> f64) -> Vec<(usize, Pair)> {
     let key = |e: &Episode| (e.object.clone(), e.seed, e.pose);
     let bs: std::collections::BTreeMap<_, f64> =
         run.episodes.iter().filter(|e| e.method == b).map(|e| (key(e), value(e))).collect();
@@ -165,12 +168,16 @@ fn value_pairs(run: &ReachingRun, a: &str, b: &str, value: fn(&Episode) -> f64) 
         .iter()
         .filter(|e| e.method == a)
         .filter_map(|e| {
-            Some(Pair {
-                stratum: run.objects.iter().position(|o| *o == e.object)?,
-                seed: run.seeds.iter().position(|s| *s == e.seed)?,
-                a: value(e),
-                b: *bs.get(&key(e))?,
-            })
+            let ring = poses::ring(poses::offset(&run.task_space, e.object_pose[0], e.object_pose[1]));
+            Some((
+                ring,
+                Pair {
+                    stratum: run.objects.iter().position(|o| *o == e.object)?,
+                    seed: run.seeds.iter().position(|s| *s == e.seed)?,
+                    a: value(e),
+                    b: *bs.get(&key(e))?,
+                },
+            ))
         })
         .collect()
 }
@@ -184,13 +191,14 @@ enum Claim {
     AtMost(f64),
 }
 
-/// One comparison of `b` against `a` on position (`pos`) or orientation error, over all objects
-/// and object by object.
-fn compare(run: &ReachingRun, a: &str, b: &str, pos: bool, claim: Claim) -> (Comparison, Vec<Comparison>) {
+/// One comparison of `b` against `a` on position (`pos`) or orientation error, over all objects,
+/// object by object and ring by ring.
+fn compare(run: &ReachingRun, a: &str, b: &str, pos: bool, claim: Claim) -> Parts {
     let (value, unit, what): (fn(&Episode) -> f64, &str, &str) =
         if pos { (|e| e.pos_mm, "mm", "position") } else { (|e| e.ori_deg, "°", "orientation") };
-    let pairs = value_pairs(run, a, b, value);
-    let seed = crate::hash::sub_seed(0, &format!("{a}/{b}/{what}"));
+    let ringed = value_pairs(run, a, b, value);
+    let pairs: Vec<Pair> = ringed.iter().map(|(_, p)| *p).collect();
+    let seed = crate::seeds::report(&format!("{a}/{b}/{what}"));
     let one = |label: String, p: &[Pair]| match claim {
         Claim::Lower => compare_values(&label, unit, p, false, seed),
         Claim::AtMost(m) => compare_noninferior(&label, unit, p, m, seed),
@@ -205,7 +213,8 @@ fn compare(run: &ReachingRun, a: &str, b: &str, pos: bool, claim: Claim) -> (Com
             one(format!("{b} − {a}, {what} error, {o}"), &p)
         })
         .collect();
-    (all, per)
+    let rings = per_ring(&ringed, |ring, p| one(format!("{b} − {a}, {what} error, {ring}"), p));
+    (all, per, rings)
 }
 
 /// The paper's three Table I findings, each decided by paired sign-flip tests on the errors
@@ -216,10 +225,7 @@ pub fn findings(rows: &[MethodRow], paper: &[PaperRow], run: &ReachingRun) -> Ve
     let pp = |n: &str| paper.iter().find(|r| r.name == n).map(|r| (r.pos_mm.mean, r.ori_deg.mean));
     let p2 = |n: &str| pp(n).map(|(p, o)| format!("{p:.1}/{o:.1}")).unwrap_or_else(|| "–".into());
     let p1 = |n: &str| pp(n).map(|(p, _)| format!("{p:.1}")).unwrap_or_else(|| "–".into());
-    let finding = |claim: &str, evidence: String, parts: Vec<(Comparison, Vec<Comparison>)>| {
-        let (all, per): (Vec<_>, Vec<_>) = parts.into_iter().unzip();
-        Finding::new(claim, evidence, all, per.into_iter().flatten().collect())
-    };
+    let finding = |claim: &str, evidence: String, parts: Vec<Parts>| Finding::from_parts(claim, evidence, parts);
     if let (Some(vs), Some(bp), Some(fp)) = (get("Visual Servoing"), get("Batch (Prior)"), get("Filtering (Prior)")) {
         let mut parts = Vec::new();
         for m in ["Batch (Prior)", "Filtering (Prior)"] {
