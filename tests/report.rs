@@ -117,3 +117,37 @@ fn report_refuses_what_is_not_a_result() {
     names.sort();
     assert_eq!(names, ["notes.json", "other.json", "reaching.json", "tasks.json"]);
 }
+
+#[test]
+fn readings_puts_two_runs_findings_side_by_side_and_refuses_two_benches() {
+    let r = root().join("results");
+    let tmp = tempfile::tempdir().unwrap();
+    let (a, b) = (r.join("reaching.json"), r.join("reaching-thorough.json"));
+    let o = c2f(&["readings", a.to_str().unwrap(), b.to_str().unwrap(), "--out", tmp.path().to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let md = std::fs::read_to_string(tmp.path().join("readings.md")).unwrap();
+    // Every finding of each side, with its verdict, and each comparison's numbers from its own report.
+    let side: serde_json::Value = serde_json::from_slice(&std::fs::read(&b).unwrap()).unwrap();
+    for f in side["findings"].as_array().unwrap() {
+        assert!(md.contains(f["claim"].as_str().unwrap()), "missing finding {}", f["claim"]);
+        let c = &f["comparisons"][0];
+        let cell = format!(
+            "{:+.1} {} [{:+.1}, {:+.1}]",
+            c["effect"].as_f64().unwrap(),
+            c["unit"].as_str().unwrap(),
+            c["interval"][0].as_f64().unwrap(),
+            c["interval"][1].as_f64().unwrap()
+        );
+        assert!(md.contains(&cell), "missing {cell}");
+    }
+    assert!(tmp.path().join("readings.csv").exists() && tmp.path().join("readings.json").exists());
+    let o = c2f(&[
+        "readings",
+        a.to_str().unwrap(),
+        r.join("imitation.json").to_str().unwrap(),
+        "--out",
+        tmp.path().to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("same bench"));
+}

@@ -14,16 +14,15 @@
 //! object poses); with `--shard i/n` this process runs only its share of the units.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Instant;
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::bench::approach::{approach, correct, method_context, ApproachOptions, Predictor};
+use crate::bench::engine::{self, Bench};
 use crate::bench::observe::{EpisodeObserver, EpisodePhase, Unobserved};
-use crate::bench::plan::{balance, deal_episodes, mine, Seeds, Shard};
-use crate::bench::units::{at_h, episode_unit, network, AtH, Code, Stored};
+use crate::bench::plan::{Seeds, Shard};
+use crate::bench::units::{at_h, episode_unit, AtH, Code};
 use crate::bench::video;
 use crate::bench::Hooks;
 use crate::cache::{Cache, Unit};
@@ -38,7 +37,7 @@ use crate::tasks::demo::Demo;
 use crate::tasks::env::{ObjectPose, TaskEnv};
 use crate::tasks::episode::{check_demo, finish_episode, sample_object_poses, EpisodeOptions, PoseChecks};
 use crate::tasks::poses::{DrawnPoses, PoseRange};
-use crate::tasks::setup::TaskSetup;
+use crate::tasks::setup::{Setup, TaskSetup};
 
 /// A row of Table II: a registered estimator ([`Method`]), with or without g's last-inch
 /// correction. The paper's rows are Visual Servoing and Filtering (Prior), each with and without
@@ -269,146 +268,115 @@ fn prepare(cfg: &Config, opts: &ImitationOptions) -> Result<Vec<(TaskSetup, Draw
         .collect()
 }
 
+/// Table II as the engine runs it.
+struct Imitation<'a> {
+    cfg: &'a Config,
+    opts: &'a ImitationOptions,
+    cache: &'a Cache,
+    code: Code<'static>,
+    prepared: Vec<(TaskSetup, DrawnPoses)>,
+    methods: Vec<ImMethod>,
+}
+
+impl Bench for Imitation<'_> {
+    type Method = ImMethod;
+    /// f, g and their errors (the at-h check included).
+    type Cell = (Nets, NetErrors);
+    type Info = NetErrors;
+    /// The task's world, its wrist camera and, with `--record`, the third-person camera.
+    type Worker = (TaskEnv, Camera, Option<Camera>);
+    type Record = Episode;
+    const WHAT: &'static str = "episodes";
+
+    fn scenes(&self) -> usize {
+        self.prepared.len()
+    }
+    fn setup(&self, scene: usize) -> &dyn Setup {
+        &self.prepared[scene].0
+    }
+    fn roles(&self) -> &'static [&'static str] {
+        &["f", "g"]
+    }
+    fn methods(&self) -> &[ImMethod] {
+        &self.methods
+    }
+    fn poses(&self) -> usize {
+        self.opts.poses
+    }
+    fn cell(&self, scene: usize, seed: u64, nets: Vec<(Trained, Unit)>) -> Result<(Nets, NetErrors)> {
+        let mut nets = nets.into_iter();
+        let (Some((f, fu)), Some((g, gu))) = (nets.next(), nets.next()) else {
+            return Err(Error::Invalid("bench imitation: f and g are both needed".into()));
+        };
+        let setup = &self.prepared[scene].0;
+        let at_h = at_h(self.cache, self.code, setup, self.cfg, seed, (&f, &fu), (&g, &gu))?;
+        let errors = NetErrors { task: setup.task.name().into(), seed, f: val_mm_deg(&f), g: val_mm_deg(&g), at_h };
+        Ok((Nets { f, g, keys: [fu, gu] }, errors))
+    }
+    fn info(&self, _: usize, _: u64, cell: &(Nets, NetErrors)) -> NetErrors {
+        cell.1.clone()
+    }
+    fn unit(&self, scene: usize, (nets, _): &(Nets, NetErrors), seed: u64, pose: usize, m: ImMethod) -> Unit {
+        let o = &self.prepared[scene].1.poses[pose];
+        episode_unit(
+            self.code,
+            "imitation",
+            &self.prepared[scene].0,
+            self.cfg,
+            &m.slug(),
+            m.base.spec(),
+            seed,
+            pose,
+            &[&nets.keys[0], &nets.keys[1]],
+            serde_json::json!({ "object": [o.x, o.y, o.yaw], "mc_samples": MC_SAMPLES }),
+        )
+    }
+    fn worker(&self, scene: usize) -> Result<(TaskEnv, Camera, Option<Camera>)> {
+        let env = self.prepared[scene].0.env(&self.cfg.world())?;
+        let cam =
+            Camera::wrist_for(env.world.model(), &env.world.arm, self.cfg.camera.wrist_size, self.cfg.train.net.input)?;
+        let third = match self.opts.record {
+            Some(_) => Some(video::Recorder::camera(&env.world)?),
+            None => None,
+        };
+        Ok((env, cam, third))
+    }
+    fn episode(
+        &self,
+        (env, cam, third): &mut (TaskEnv, Camera, Option<Camera>),
+        scene: usize,
+        (nets, _): &(Nets, NetErrors),
+        seed: u64,
+        pose: usize,
+        method: ImMethod,
+    ) -> Result<Episode> {
+        let (setup, drawn) = &self.prepared[scene];
+        let run = EpisodeRun { cfg: self.cfg, setup, nets, object: &drawn.poses[pose], pose, method, seed };
+        match (self.opts.record.as_deref(), third.as_mut()) {
+            (Some(dir), Some(t)) => {
+                let stem = video::episode_stem(dir, setup.task.name(), &method.slug(), seed, pose);
+                run_one(&run, &mut video::Recorder::new(stem, t), env, cam)
+            }
+            _ => run_one(&run, &mut Unobserved, env, cam),
+        }
+    }
+    /// `--record` draws resumed episodes too: replayed (deterministically) to draw them.
+    fn replays_cached(&self) -> bool {
+        self.opts.record.is_some()
+    }
+}
+
 /// Runs the bench: every unit this process is responsible for (all of them without a shard),
 /// built or read from `cache`. Returns the measurements, or `None` for a shard (its units are in
 /// the cache; a run without `--shard` or `c2f merge` writes the tables).
 pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) -> Result<Option<ImitationRun>> {
     let prepared = prepare(cfg, opts)?;
-    let setups: Vec<&TaskSetup> = prepared.iter().map(|(s, _)| s).collect();
-    let code = Code::built();
     let methods = if opts.methods.is_empty() { ImMethod::all() } else { opts.methods.clone() };
-    let seeds = &opts.seeds.0;
-    let (mut t_collect, mut t_train, mut t_eval) = (0.0, 0.0, 0.0);
-    // Training first: every (task, seed, network), dealt to the shards by cost.
-    let mut training = Vec::new();
-    for (ti, _) in setups.iter().enumerate() {
-        for &s in seeds {
-            for role in ["f", "g"] {
-                training.push((ti, s, role));
-            }
-        }
-    }
-    let costs: Vec<f64> = training
-        .iter()
-        .map(|(_, _, r)| if *r == "f" { cfg.collect.trajectories_d } else { cfg.collect.trajectories_e } as f64)
-        .collect();
-    let owner = balance(&costs, opts.shard.map_or(1, |s| s.count));
-    let mut ready = std::collections::HashMap::new();
-    for (k, &(ti, s, role)) in training.iter().enumerate() {
-        if mine(opts.shard, owner[k]) {
-            let (t, u, (tc, tt)) = network(cache, code, setups[ti], cfg, role, s, hooks)?;
-            t_collect += tc;
-            t_train += tt;
-            ready.insert((ti, s, role), (t, u));
-        }
-    }
-    // Then the episodes, dealt round robin, (task, seed) by (task, seed).
-    let mut episodes = Vec::new();
-    let mut networks = Vec::new();
-    let mut index = 0usize;
-    for (ti, (setup, drawn)) in prepared.iter().enumerate() {
-        let name = setup.task.name();
-        let objects = &drawn.poses;
-        for &s in seeds {
-            let jobs = deal_episodes(opts.poses, &methods, &mut index, opts.shard);
-            if jobs.is_empty() {
-                continue;
-            }
-            // Networks this process trained above, or another shard's (waited for, read).
-            let mut net = |role: &'static str| -> Result<(Trained, Unit)> {
-                if let Some(v) = ready.remove(&(ti, s, role)) {
-                    return Ok(v);
-                }
-                let t = Instant::now();
-                let (tr, u, (tc, _)) = network(cache, code, setup, cfg, role, s, hooks)?;
-                t_collect += tc;
-                t_train += t.elapsed().as_secs_f64() - tc;
-                Ok((tr, u))
-            };
-            let (f, fu) = net("f")?;
-            let (g, gu) = net("g")?;
-            let at_h = at_h(cache, code, setup, cfg, s, (&f, &fu), (&g, &gu))?;
-            networks.push(NetErrors { task: name.into(), seed: s, f: val_mm_deg(&f), g: val_mm_deg(&g), at_h });
-            let nets = Nets { f, g, keys: [fu, gu] };
-            (hooks.stage)(&format!("{name}: {} episodes (seed {s})", jobs.len()));
-            let t = Instant::now();
-            let done = AtomicUsize::new(0);
-            let total = jobs.len();
-            let results: Vec<Result<Episode>> = crate::par::map_with_worker(
-                jobs.len(),
-                || None::<(TaskEnv, Camera, Option<Camera>)>,
-                |state, i| {
-                    let (p, m) = jobs[i];
-                    let o = &objects[p];
-                    let unit = episode_unit(
-                        code,
-                        "imitation",
-                        setup,
-                        cfg,
-                        &m.slug(),
-                        m.base.spec(),
-                        s,
-                        p,
-                        &[&nets.keys[0], &nets.keys[1]],
-                        serde_json::json!({ "object": [o.x, o.y, o.yaw], "mc_samples": MC_SAMPLES }),
-                    );
-                    let run = EpisodeRun { cfg, setup, nets: &nets, object: o, pose: p, method: m, seed: s };
-                    let mut rollout = || -> Result<Episode> {
-                        if state.is_none() {
-                            let env = setup.env(&cfg.world())?;
-                            let cam = Camera::wrist_for(
-                                env.world.model(),
-                                &env.world.arm,
-                                cfg.camera.wrist_size,
-                                cfg.train.net.input,
-                            )?;
-                            let third = match opts.record {
-                                Some(_) => Some(video::Recorder::camera(&env.world)?),
-                                None => None,
-                            };
-                            *state = Some((env, cam, third));
-                        }
-                        let Some((env, cam, third)) = state.as_mut() else { unreachable!() };
-                        match (opts.record.as_deref(), third.as_mut()) {
-                            (Some(dir), Some(t)) => {
-                                let stem = video::episode_stem(dir, setup.task.name(), &m.slug(), s, p);
-                                run_one(&run, &mut video::Recorder::new(stem, t), env, cam)
-                            }
-                            _ => run_one(&run, &mut Unobserved, env, cam),
-                        }
-                    };
-                    let mut ran = false;
-                    let ep = cache.get_or_build(&unit, || {
-                        ran = true;
-                        rollout().map(Stored)
-                    })?;
-                    // --record draws resumed episodes too: replayed (deterministically) to draw them.
-                    if opts.record.is_some() && !ran {
-                        let again = rollout()?;
-                        if again != ep.0 {
-                            return Err(Error::Invalid(format!(
-                                "{}: replaying the cached episode to draw it gave another result; the cache \
-                                     ({}) was made by other code or inputs: remove it and rerun",
-                                unit.id,
-                                cache.dir(&unit).display()
-                            )));
-                        }
-                    }
-                    (hooks.episode)(done.fetch_add(1, Ordering::Relaxed) + 1, total);
-                    Ok(ep.0)
-                },
-            );
-            t_eval += t.elapsed().as_secs_f64();
-            for r in results {
-                episodes.push(r?);
-            }
-        }
-    }
-    if opts.shard.is_some() {
-        return Ok(None);
-    }
+    let bench = Imitation { cfg, opts, cache, code: Code::built(), prepared, methods };
+    let Some(ran) = engine::run(&bench, cfg, cache, &opts.seeds.0, opts.shard, hooks)? else { return Ok(None) };
+    let Imitation { prepared, methods, .. } = bench;
     Ok(Some(ImitationRun {
-        tasks: setups.iter().map(|s| s.task.name().to_string()).collect(),
+        tasks: prepared.iter().map(|(s, _)| s.task.name().to_string()).collect(),
         poses: opts.poses,
         pose_range: opts.pose_range,
         redrawn: prepared.iter().map(|(_, d)| d.redrawn.clone()).collect(),
@@ -420,11 +388,11 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
         task_space: cfg.task_space.clone(),
         d_start: cfg.collect.d_start,
         seed: opts.seed,
-        seeds: seeds.clone(),
+        seeds: opts.seeds.0.clone(),
         methods,
-        networks,
-        episodes,
-        stages: vec![("collect".into(), t_collect), ("train".into(), t_train), ("evaluate".into(), t_eval)],
+        networks: ran.cells.into_iter().map(|(_, _, i)| i).collect(),
+        episodes: ran.records,
+        stages: ran.stages,
     }))
 }
 

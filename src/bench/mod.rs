@@ -5,6 +5,7 @@
 
 pub mod ablation;
 pub mod approach;
+pub mod engine;
 pub mod imitation;
 pub mod observe;
 pub mod plan;

@@ -10,16 +10,15 @@
 //! over objects, as in the paper.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
 use crate::bench::approach::{approach, method_context, ApproachOptions, Predictor};
-use crate::bench::plan::{balance, deal_episodes, mine, Seeds, Shard};
-use crate::bench::units::{episode_unit, network, Code, Stored};
+use crate::bench::engine::{self, Bench};
+use crate::bench::plan::{Seeds, Shard};
+use crate::bench::units::{episode_unit, Code};
 use crate::bench::Hooks;
-use crate::cache::Cache;
+use crate::cache::{Cache, Unit};
 use crate::config::Config;
 use crate::error::{Error, Result};
 use crate::estimate::{Method, Pose2};
@@ -55,7 +54,7 @@ pub struct ReachingOptions {
 }
 
 /// One approach.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Episode {
     /// Object name.
     pub object: String,
@@ -193,102 +192,96 @@ fn prepare(cfg: &Config, opts: &ReachingOptions, cache: &Cache) -> Result<Vec<Pr
     Ok(out)
 }
 
+/// Table I as the engine runs it.
+struct Reaching<'a> {
+    cfg: &'a Config,
+    opts: &'a ReachingOptions,
+    code: Code<'static>,
+    setups: Vec<Prepared>,
+    poses: Vec<Vec<[f64; 3]>>,
+    methods: Vec<Method>,
+}
+
+impl Bench for Reaching<'_> {
+    type Method = Method;
+    /// f and its unit.
+    type Cell = (Trained, Unit);
+    type Info = ObjectInfo;
+    type Worker = (World, Camera);
+    type Record = Episode;
+    const WHAT: &'static str = "approaches";
+
+    fn scenes(&self) -> usize {
+        self.setups.len()
+    }
+    fn setup(&self, scene: usize) -> &dyn Setup {
+        &self.setups[scene].setup
+    }
+    fn roles(&self) -> &'static [&'static str] {
+        &["f"]
+    }
+    fn methods(&self) -> &[Method] {
+        &self.methods
+    }
+    fn poses(&self) -> usize {
+        self.opts.poses
+    }
+    fn cell(&self, _: usize, _: u64, mut nets: Vec<(Trained, Unit)>) -> Result<(Trained, Unit)> {
+        nets.pop().ok_or_else(|| Error::Invalid("bench reaching: no network f".into()))
+    }
+    fn info(&self, scene: usize, seed: u64, (tr, _): &(Trained, Unit)) -> ObjectInfo {
+        let v = tr.info.val;
+        ObjectInfo {
+            name: self.setups[scene].setup.name(),
+            seed,
+            dataset_samples: tr.info.split.0 + tr.info.split.1,
+            val_rms: [v.rms_x * 1e3, v.rms_y * 1e3, v.rms_yaw.to_degrees()],
+            bottleneck_object_frame: xyz_yaw(&self.setups[scene].b_obj),
+        }
+    }
+    fn unit(&self, scene: usize, (_, fu): &(Trained, Unit), seed: u64, pose: usize, m: Method) -> Unit {
+        episode_unit(
+            self.code,
+            "reaching",
+            &self.setups[scene].setup,
+            self.cfg,
+            &m.slug(),
+            m.spec(),
+            seed,
+            pose,
+            &[fu],
+            serde_json::json!({ "object": self.poses[scene][pose], "mc_samples": self.opts.mc_samples }),
+        )
+    }
+    fn worker(&self, scene: usize) -> Result<(World, Camera)> {
+        let w = self.setups[scene].setup.new_world(&self.cfg.world())?;
+        let c = Camera::wrist_for(w.model(), &w.arm, self.cfg.camera.wrist_size, self.cfg.train.net.input)?;
+        Ok((w, c))
+    }
+    fn episode(
+        &self,
+        (world, cam): &mut (World, Camera),
+        scene: usize,
+        (tr, _): &(Trained, Unit),
+        seed: u64,
+        pose: usize,
+        method: Method,
+    ) -> Result<Episode> {
+        let Prepared { setup, b_obj, .. } = &self.setups[scene];
+        let job = Job { setup, b_obj, trained: tr, pose: &self.poses[scene][pose], index: pose, method, seed };
+        run_episode(self.cfg, &job, self.opts.mc_samples, world, cam)
+    }
+}
+
 /// Runs the bench: every unit this process is responsible for (all of them without a shard),
 /// built or read from `cache`. Returns the measurements, or `None` for a shard.
 pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -> Result<Option<ReachingRun>> {
     let setups = prepare(cfg, opts, cache)?;
-    let code = Code::built();
-    let seeds = &opts.seeds.0;
+    let poses = setups.iter().map(|p| p.drawn.poses.iter().map(|p| [p.x, p.y, p.yaw]).collect()).collect();
     let methods = if opts.methods.is_empty() { Method::all().to_vec() } else { opts.methods.clone() };
-    let n = opts.shard.map_or(1, |s| s.count);
-    let (mut t_collect, mut t_train, mut t_eval) = (0.0, 0.0, 0.0);
-    // Training first: f of every (object, seed), dealt to the shards by cost.
-    let training: Vec<(usize, u64)> = (0..setups.len()).flat_map(|o| seeds.iter().map(move |&s| (o, s))).collect();
-    let owner = balance(&vec![cfg.collect.trajectories_d as f64; training.len()], n);
-    let mut ready = std::collections::HashMap::new();
-    for (k, &(o, s)) in training.iter().enumerate() {
-        if mine(opts.shard, owner[k]) {
-            let (t, u, (tc, tt)) = network(cache, code, &setups[o].setup, cfg, "f", s, hooks)?;
-            t_collect += tc;
-            t_train += tt;
-            ready.insert((o, s), (t, u));
-        }
-    }
-    // Then the approaches, dealt round robin, (object, seed) by (object, seed).
-    let mut episodes = Vec::new();
-    let mut infos = Vec::new();
-    let mut index = 0usize;
-    for (o, Prepared { setup, b_obj, drawn }) in setups.iter().enumerate() {
-        let name = setup.name();
-        let poses: Vec<[f64; 3]> = drawn.poses.iter().map(|p| [p.x, p.y, p.yaw]).collect();
-        for &s in seeds {
-            let jobs = deal_episodes(opts.poses, &methods, &mut index, opts.shard);
-            if jobs.is_empty() {
-                continue;
-            }
-            // The network this process trained above, or another shard's (waited for, read).
-            let (tr, fu) = match ready.remove(&(o, s)) {
-                Some(v) => v,
-                None => {
-                    let t = Instant::now();
-                    let (tr, fu, (tc, _)) = network(cache, code, setup, cfg, "f", s, hooks)?;
-                    t_collect += tc;
-                    t_train += t.elapsed().as_secs_f64() - tc;
-                    (tr, fu)
-                }
-            };
-            let v = tr.info.val;
-            infos.push(ObjectInfo {
-                name: name.clone(),
-                seed: s,
-                dataset_samples: tr.info.split.0 + tr.info.split.1,
-                val_rms: [v.rms_x * 1e3, v.rms_y * 1e3, v.rms_yaw.to_degrees()],
-                bottleneck_object_frame: xyz_yaw(b_obj),
-            });
-            (hooks.stage)(&format!("{name}: {} approaches (seed {s})", jobs.len()));
-            let t = Instant::now();
-            let total = jobs.len();
-            let done = AtomicUsize::new(0);
-            let results: Vec<Result<Episode>> = crate::par::map_with_worker(
-                jobs.len(),
-                || None::<(World, Camera)>,
-                |state, i| {
-                    let (p, m) = jobs[i];
-                    let unit = episode_unit(
-                        code,
-                        "reaching",
-                        setup,
-                        cfg,
-                        &m.slug(),
-                        m.spec(),
-                        s,
-                        p,
-                        &[&fu],
-                        serde_json::json!({ "object": poses[p], "mc_samples": opts.mc_samples }),
-                    );
-                    let ep = cache.get_or_build(&unit, || {
-                        if state.is_none() {
-                            let w = setup.new_world(&cfg.world())?;
-                            let c = Camera::wrist_for(w.model(), &w.arm, cfg.camera.wrist_size, cfg.train.net.input)?;
-                            *state = Some((w, c));
-                        }
-                        let Some((world, cam)) = state.as_mut() else { unreachable!() };
-                        let job = Job { setup, b_obj, trained: &tr, pose: &poses[p], index: p, method: m, seed: s };
-                        run_episode(cfg, &job, opts.mc_samples, world, cam).map(Stored)
-                    })?;
-                    (hooks.episode)(done.fetch_add(1, Ordering::Relaxed) + 1, total);
-                    Ok(ep.0)
-                },
-            );
-            t_eval += t.elapsed().as_secs_f64();
-            for r in results {
-                episodes.push(r?);
-            }
-        }
-    }
-    if opts.shard.is_some() {
-        return Ok(None);
-    }
+    let bench = Reaching { cfg, opts, code: Code::built(), setups, poses, methods };
+    let Some(ran) = engine::run(&bench, cfg, cache, &opts.seeds.0, opts.shard, hooks)? else { return Ok(None) };
+    let Reaching { setups, methods, .. } = bench;
     Ok(Some(ReachingRun {
         objects: setups.iter().map(|p| p.setup.name()).collect(),
         poses: opts.poses,
@@ -302,11 +295,11 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
         task_space: cfg.task_space.clone(),
         d_start: cfg.collect.d_start,
         seed: opts.seed,
-        seeds: seeds.clone(),
+        seeds: opts.seeds.0.clone(),
         methods,
-        object_info: infos,
-        episodes,
-        stages: vec![("collect".into(), t_collect), ("train".into(), t_train), ("evaluate".into(), t_eval)],
+        object_info: ran.cells.into_iter().map(|(_, _, i)| i).collect(),
+        episodes: ran.records,
+        stages: ran.stages,
     }))
 }
 

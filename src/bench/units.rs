@@ -58,8 +58,13 @@ pub const LEARN_CODE: &[&str] = &[
 /// themselves. Each method's own files (its registry line's `code`) are added per episode, so
 /// editing one estimator reruns only its rows, and the registry file is in no key (adding a
 /// method builds only its episodes).
-pub const EVAL_CODE: &[&str] =
-    &["src/estimate/mod.rs", "src/estimate/pose.rs", "src/bench/approach.rs", "src/bench/units.rs"];
+pub const EVAL_CODE: &[&str] = &[
+    "src/estimate/mod.rs",
+    "src/estimate/pose.rs",
+    "src/bench/approach.rs",
+    "src/bench/engine.rs",
+    "src/bench/units.rs",
+];
 
 /// Source files in no unit's key, each for a reason: what they compute is keyed by value (the
 /// configuration), does not change any unit's bytes (storage, threads, reports, the command

@@ -133,6 +133,22 @@ pub enum Command {
         #[arg(long, default_value = "equivalence")]
         stem: String,
     },
+    /// The findings of two runs of the same bench side by side (e.g. Table I under
+    /// `--pose-range inside` and `centre`) → OUT/STEM.md, .csv and .json.
+    Readings {
+        /// The first run's JSON (e.g. results/reaching.json).
+        #[arg(value_name = "A.json")]
+        a: PathBuf,
+        /// The second run's JSON (e.g. results/reaching-centre.json).
+        #[arg(value_name = "B.json")]
+        b: PathBuf,
+        /// Output directory.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+        /// File stem of the comparison.
+        #[arg(long, default_value = "readings")]
+        stem: String,
+    },
     /// Collect the self-supervised datasets D (for f) and E (for g) of a scene (cached).
     Collect {
         /// Scene name: a reaching object (see `c2f list`).
@@ -293,6 +309,12 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
                     if t.equivalent { "equivalent" } else { "not shown equivalent" }
                 );
             }
+            eprintln!("wrote {}/{stem}.md, .csv and .json", out.display());
+            Ok(())
+        }
+        Command::Readings { a, b, out, stem } => {
+            let r = crate::report::readings::compare(&a, &b)?;
+            r.write(&out, &stem)?;
             eprintln!("wrote {}/{stem}.md, .csv and .json", out.display());
             Ok(())
         }

@@ -14,6 +14,7 @@ pub mod imitation;
 pub mod paper;
 mod provenance;
 pub mod reaching;
+pub mod readings;
 mod rerender;
 pub mod stats;
 
