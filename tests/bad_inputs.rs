@@ -232,6 +232,21 @@ fn bench_inputs_fail_before_any_work() {
         &["--poses"],
         "no poses",
     ));
+    // Counts with no sane size: each flag has an upper bound, checked before any work.
+    for (args, flag) in [
+        (vec!["bench", "reaching", "--objects", "mug", "--poses", "1000000000"], "--poses"),
+        (vec!["bench", "reaching", "--objects", "mug", "--quick", "--trajectories", "100000000"], "--trajectories"),
+        (vec!["bench", "reaching", "--objects", "mug", "--quick", "--seeds", "1000000"], "--seeds"),
+        (vec!["bench", "ablation", "--objects", "mug", "--poses", "99999999"], "--poses"),
+        (vec!["oracle", "--poses", "18446744073709551615"], "--poses"),
+    ] {
+        let mut a = args.clone();
+        a.extend(["--out", out, "--cache", cache]);
+        if a[0] == "oracle" {
+            a.truncate(3);
+        }
+        times.push(fails_fast(&a, &[flag], &format!("{} {flag} too large", args[1])));
+    }
     for (i, t) in times.iter().enumerate() {
         assert!(*t < Duration::from_secs(1), "case {i} took {t:?}: checked after work started?");
     }
@@ -251,4 +266,41 @@ fn io_errors_print_their_cause_once() {
     let e = stderr(&o);
     assert_eq!(o.status.code(), Some(1));
     assert_eq!(e.matches("No such file or directory").count(), 1, "{e}");
+}
+
+#[test]
+fn a_diverged_network_stops_the_run_and_writes_no_table() {
+    // In range, but it makes f diverge (validation RMS ~1e10 m): the run must stop, name the
+    // learning rate, and write no table.
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("lr.yaml");
+    std::fs::write(&cfg, "train:\n  adam:\n    lr: 1.0\n").unwrap();
+    let out = dir.path().join("out");
+    let o = c2f(&[
+        "--config",
+        cfg.to_str().unwrap(),
+        "bench",
+        "reaching",
+        "--objects",
+        "mug",
+        "--quick",
+        "--methods",
+        "oracle",
+        "--out",
+        out.to_str().unwrap(),
+        "--cache",
+        dir.path().join("cache").to_str().unwrap(),
+    ]);
+    rejects(&o, &["diverged", "train.adam.lr", "mug"], "lr 1.0");
+    assert!(!out.join("reaching.md").exists(), "a table was written from a diverged network");
+}
+
+#[test]
+fn speeds_that_would_hang_a_run_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("m.yaml");
+    for key in ["linear_speed", "angular_speed", "joint_speed_scale"] {
+        std::fs::write(&f, format!("motion:\n  {key}: 1.0e-9\n")).unwrap();
+        rejects(&c2f(&["--config", f.to_str().unwrap(), "config"]), &[key, "60 s"], key);
+    }
 }

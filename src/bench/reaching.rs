@@ -282,6 +282,7 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
     let bench = Reaching { cfg, opts, code: Code::built(), setups, poses, methods };
     let Some(ran) = engine::run(&bench, cfg, cache, &opts.seeds.0, opts.shard, hooks)? else { return Ok(None) };
     let Reaching { setups, methods, .. } = bench;
+    oracle_healthy(cfg, &ran.records)?;
     Ok(Some(ReachingRun {
         objects: setups.iter().map(|p| p.setup.name()).collect(),
         poses: opts.poses,
@@ -301,6 +302,31 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
         episodes: ran.records,
         stages: ran.stages,
     }))
+}
+
+/// The Oracle's largest error before the run calls the simulation broken, mm: 5 mm plus six
+/// actuation σ per axis (√3 · 6 σ for the 3-D norm), so a `realism` actuation error is allowed
+/// for.
+pub fn oracle_bound_mm(cfg: &Config) -> f64 {
+    5.0 + 6.0 * 3f64.sqrt() * cfg.realism.actuation_mm
+}
+
+/// The health check of a run: the Oracle moves to the true bottleneck, so an Oracle error above
+/// [`oracle_bound_mm`] means the arm does not reach commanded poses; the run stops (no table),
+/// naming the settings most likely at fault.
+fn oracle_healthy(cfg: &Config, episodes: &[Episode]) -> Result<()> {
+    let oracle = Method::Oracle.name();
+    let bound = oracle_bound_mm(cfg);
+    let worst = episodes.iter().filter(|e| e.method == oracle).max_by(|a, b| a.pos_mm.total_cmp(&b.pos_mm));
+    match worst {
+        Some(e) if !(e.pos_mm <= bound) => Err(Error::Invalid(format!(
+            "the Oracle, which moves straight to the true bottleneck, ends {:.1} mm from it ({} pose {}, seed {}; \
+             the bound is {bound:.1} mm): the arm does not reach commanded poses, so no table is written. Check \
+             motion.* (speeds: joint_speed_scale {}, linear_speed {}), ik.* and sim.*",
+            e.pos_mm, e.object, e.pose, e.seed, cfg.motion.joint_speed_scale, cfg.motion.linear_speed
+        ))),
+        _ => Ok(()),
+    }
 }
 
 /// One approach to run.
@@ -355,4 +381,38 @@ fn run_episode(cfg: &Config, job: &Job, mc_samples: usize, world: &mut World, ca
         steps: r.steps,
         predictions: r.predictions,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn oracle(pos_mm: f64) -> Episode {
+        Episode {
+            object: "mug".into(),
+            method: Method::Oracle.name().into(),
+            seed: 0,
+            pose: 3,
+            object_pose: [0.6, 0.0, 0.0],
+            bottleneck: [0.0; 4],
+            final_tcp: [0.0; 4],
+            pos_mm,
+            hpos_mm: pos_mm,
+            ori_deg: 0.0,
+            steps: 1,
+            predictions: 0,
+        }
+    }
+
+    #[test]
+    fn an_oracle_far_from_the_bottleneck_stops_the_run() {
+        let mut cfg = Config::default();
+        assert!(oracle_healthy(&cfg, &[oracle(0.1), oracle(4.9)]).is_ok());
+        let e = oracle_healthy(&cfg, &[oracle(0.1), oracle(420.0)]).unwrap_err().to_string();
+        assert!(e.contains("420.0 mm") && e.contains("mug pose 3") && e.contains("joint_speed_scale"), "{e}");
+        assert!(oracle_healthy(&cfg, &[oracle(f64::NAN)]).is_err(), "a NaN error is not healthy");
+        // An actuation error widens the bound.
+        cfg.realism.actuation_mm = 1.0;
+        assert!(oracle_healthy(&cfg, &[oracle(12.0)]).is_ok());
+    }
 }

@@ -327,7 +327,32 @@ pub fn network(
         Ok(t)
     })?;
     let total = t0.elapsed().as_secs_f64();
+    healthy(&trained, &name, role, cfg)?;
     Ok((trained, nu, (t_data, total - t_data)))
+}
+
+/// How far above its validation labels' spread a network's position error may lie before the
+/// run calls it diverged: predicting the labels' mean scores 1, so 3 is far worse than learning
+/// nothing.
+pub const DIVERGED_SPREADS: f64 = 3.0;
+
+/// The health check of a trained network: a validation error that is not finite, or is
+/// [`DIVERGED_SPREADS`] times the labels' spread, stops the run (no table is written from a
+/// diverged network), naming the settings most likely at fault.
+pub fn healthy(t: &Trained, scene: &str, role: &str, cfg: &Config) -> Result<()> {
+    let v = &t.info.val;
+    let rms = (v.rms_x.powi(2) + v.rms_y.powi(2)).sqrt() / 2f64.sqrt();
+    if rms.is_finite() && v.rms_yaw.is_finite() && rms <= DIVERGED_SPREADS * v.label_std_pos.max(1e-6) {
+        return Ok(());
+    }
+    Err(Error::Invalid(format!(
+        "{role} of {scene} diverged: its validation RMS error is {:.1} mm against a label spread of {:.1} mm \
+         (predicting the mean would score the spread); no table is written from it. Lower train.adam.lr (now {}), \
+         or check train.* and the dataset (collect.*)",
+        rms * 1e3,
+        v.label_std_pos * 1e3,
+        cfg.train.adam.lr
+    )))
 }
 
 /// Test images at the bottleneck height per scene and seed ([`crate::learn::collect::collect_at_h`]).

@@ -26,8 +26,8 @@ pub struct ReachingArgs {
     /// repeated; with no --objects, only these are run.
     #[arg(long = "object", value_name = "PATH.xml")]
     pub object_files: Vec<PathBuf>,
-    /// Test poses per object (the paper: 5; --thorough: 25).
-    #[arg(long)]
+    /// Test poses per object (the paper: 5; --thorough: 25; at most 10000).
+    #[arg(long, value_parser = super::poses_count)]
     pub poses: Option<usize>,
     /// The thorough preset and where test poses are drawn.
     #[command(flatten)]
@@ -197,8 +197,8 @@ pub struct AblationArgs {
     /// on 2 cores).
     #[arg(long, value_delimiter = ',')]
     pub objects: Option<Vec<String>>,
-    /// Test poses per object.
-    #[arg(long, default_value_t = 10)]
+    /// Test poses per object (at most 10000).
+    #[arg(long, default_value_t = 10, value_parser = super::poses_count)]
     pub poses: usize,
     /// Also the costly levels (200 and 400 D trajectories, twice the epochs, 200 E trajectories).
     #[arg(long)]
@@ -351,8 +351,8 @@ pub struct ImitationArgs {
     /// Comma-separated tasks (default: all eight).
     #[arg(long, value_delimiter = ',')]
     pub tasks: Option<Vec<String>>,
-    /// Object poses per task (the paper: 20; --thorough: 100).
-    #[arg(long)]
+    /// Object poses per task (the paper: 20; --thorough: 100; at most 10000).
+    #[arg(long, value_parser = super::poses_count)]
     pub poses: Option<usize>,
     /// The thorough preset and where test poses are drawn.
     #[command(flatten)]

@@ -46,7 +46,7 @@ pub enum Command {
     /// Check reachability of the task space, IK + servo accuracy, and straight-line tracking.
     CheckRobot {
         /// Random poses for the reachability and accuracy checks.
-        #[arg(long, default_value_t = 100)]
+        #[arg(long, default_value_t = 100, value_parser = poses_count)]
         poses: usize,
         /// Seed of the random poses.
         #[arg(long, default_value_t = 0)]
@@ -70,7 +70,7 @@ pub enum Command {
         #[arg(long, default_value = "all")]
         tasks: String,
         /// Object poses per task.
-        #[arg(long, default_value_t = 20)]
+        #[arg(long, default_value_t = 20, value_parser = poses_count)]
         poses: usize,
         /// Seed of the object poses.
         #[arg(long, default_value_t = 0)]
@@ -88,7 +88,7 @@ pub enum Command {
         #[arg(long, default_value = "results")]
         out: PathBuf,
         /// Object poses per task.
-        #[arg(long, default_value_t = 20)]
+        #[arg(long, default_value_t = 20, value_parser = poses_count)]
         poses: usize,
         /// Seed of the object poses.
         #[arg(long, default_value_t = 0)]
@@ -186,6 +186,34 @@ pub enum BenchCommand {
     Ablation(bench::AblationArgs),
 }
 
+/// Most test poses per scene a command takes: past it a run is a typo, not an experiment.
+pub const MAX_POSES: usize = 10_000;
+
+/// Most trajectories per dataset (the configuration's own bound, `collect.trajectories_d`).
+pub const MAX_TRAJECTORIES: usize = 100_000;
+
+/// A whole number within `1..=max` for the flag that counts `what`.
+fn count(s: &str, max: usize, what: &str) -> Result<usize, String> {
+    let n: u64 = s.trim().parse().map_err(|_| format!("'{s}' is not a whole number of {what}"))?;
+    if n == 0 {
+        return Err(format!("at least 1 {what} is needed"));
+    }
+    if n > max as u64 {
+        return Err(format!("{n} {what} is above the limit of {max}; a run that size is almost surely a typo"));
+    }
+    Ok(n as usize)
+}
+
+/// `--poses`: 1 to [`MAX_POSES`].
+pub fn poses_count(s: &str) -> Result<usize, String> {
+    count(s, MAX_POSES, "poses")
+}
+
+/// `--trajectories`: 1 to [`MAX_TRAJECTORIES`].
+pub fn trajectories_count(s: &str) -> Result<usize, String> {
+    count(s, MAX_TRAJECTORIES, "trajectories")
+}
+
 /// Options shared by the learning commands.
 #[derive(Debug, clap::Args)]
 pub struct LearnArgs {
@@ -197,8 +225,8 @@ pub struct LearnArgs {
     /// collects its own datasets and trains its own networks (default: just --seed).
     #[arg(long, value_name = "N|LIST")]
     pub seeds: Option<String>,
-    /// Trajectories per dataset (overrides collect.trajectories_d and _e).
-    #[arg(long)]
+    /// Trajectories per dataset (overrides collect.trajectories_d and _e; at most 100000).
+    #[arg(long, value_parser = trajectories_count)]
     pub trajectories: Option<usize>,
     /// Smoke-run preset: at most 8 trajectories per dataset and 4 epochs (`bench`: also at most 2
     /// reaching / 3 imitation poses).
@@ -212,15 +240,13 @@ pub struct LearnArgs {
 impl LearnArgs {
     /// Applies the options to a configuration; returns the cache directory.
     pub fn apply(&self, cfg: &mut Config) -> anyhow::Result<PathBuf> {
-        if self.quick {
-            learn::quick(cfg);
-        }
         if let Some(n) = self.trajectories {
-            if n == 0 {
-                anyhow::bail!("--trajectories must be at least 1 (got 0)");
-            }
             cfg.collect.trajectories_d = n;
             cfg.collect.trajectories_e = n;
+        }
+        // After --trajectories, so the smoke preset's cap holds whatever was asked.
+        if self.quick {
+            learn::quick(cfg);
         }
         Ok(self.cache.clone().unwrap_or_else(crate::cache::default_dir))
     }

@@ -140,9 +140,14 @@ impl SimConfig {
 impl MotionConfig {
     /// Checks every value.
     pub fn validate(&self) -> std::result::Result<(), String> {
-        positive("motion.linear_speed", self.linear_speed, 2.0)?;
-        positive("motion.angular_speed", self.angular_speed, 10.0)?;
-        positive("motion.joint_speed_scale", self.joint_speed_scale, 1.0)?;
+        // Lower bounds a tenth of the defaults' and below: slower, one 50 cm approach would take
+        // longer than the episode's 60 s limit (or hours of collection), which reads as a hang.
+        let slow = |r: Result<(), String>, what: &str| {
+            r.map_err(|e| format!("{e}; slower than that, {what} would not finish in an episode's 60 s"))
+        };
+        slow(float("motion.linear_speed", self.linear_speed, 0.01, 2.0, false, false), "a 50 cm move")?;
+        slow(float("motion.angular_speed", self.angular_speed, 0.05, 10.0, false, false), "a 90° turn")?;
+        slow(float("motion.joint_speed_scale", self.joint_speed_scale, 0.05, 1.0, false, false), "the arm's moves")?;
         non_negative("motion.blend_time", self.blend_time, 10.0)
     }
 }
