@@ -427,6 +427,12 @@ fn object_files_explain_themselves() {
     let e = reach::check_size("tall", &reach::extent(&obj.load(&Config::default().world()).unwrap()).unwrap(), &ts);
     let s = e.expect_err("must fail").to_string();
     assert!(s.contains("tall") && s.contains("approach") && s.contains("30.0 cm tall"), "{s}");
+    // Below the table: the error names the object and how far down it reaches.
+    let p = write("sunk.xml", &body("<geom type='box' size='0.04 0.04 0.05' pos='0 0 -0.3'/>"));
+    let obj = ReachObject::from_object_file(&p, dir.path()).unwrap();
+    let e = reach::check_size("sunk", &reach::extent(&obj.load(&Config::default().world()).unwrap()).unwrap(), &ts);
+    let s = e.expect_err("must fail").to_string();
+    assert!(s.contains("sunk") && s.contains("below the table") && s.contains("z = -25.0 cm"), "{s}");
     // Every built-in object passes.
     for name in OBJECTS {
         reach::check_size(name, &reach::extent(&world(name)).unwrap(), &ts).unwrap();
@@ -461,8 +467,34 @@ fn render_object_writes_the_three_views() {
         assert!(img.width() >= 64, "{f}");
     }
     assert!(
-        String::from_utf8_lossy(&o.stdout).contains("12.0 × 6.0 cm, 8.0 cm tall"),
+        String::from_utf8_lossy(&o.stdout).contains("12.0 × 6.0 cm, 8.0 cm tall, fits the protocol"),
         "{}",
         String::from_utf8_lossy(&o.stdout)
     );
+}
+
+#[test]
+fn render_object_runs_the_protocols_checks_first() {
+    // A 2 m box: `render` must say what `bench` says (too large, scale it down), not an IK failure.
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("huge.xml");
+    std::fs::write(
+        &file,
+        r#"<mujoco><worldbody><body name="object" mocap="true" pos="0.6 0 0">
+    <geom type="box" size="1 1 0.05" pos="0 0 0.05" contype="2" conaffinity="3"/>
+  </body></worldbody></mujoco>"#,
+    )
+    .unwrap();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_c2f"))
+        .args(["render", "--object"])
+        .arg(&file)
+        .arg("--out")
+        .arg(dir.path().join("views"))
+        .env("C2F_CACHE", dir.path().join("cache"))
+        .output()
+        .unwrap();
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{e}");
+    assert!(e.contains("too large") && e.contains("scale it down") && !e.contains("IK"), "{e}");
+    assert!(!dir.path().join("views/scene.png").exists());
 }

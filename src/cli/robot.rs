@@ -36,7 +36,8 @@ pub fn render_object(cfg: &Config, file: &Path, out: &Path) -> anyhow::Result<()
     let name = obj.name().to_string();
     let mut world = obj.load(&cfg.world())?;
     let ext = reach::extent(&world)?;
-    let size_check = reach::check_size(&name, &ext, &cfg.task_space);
+    // The protocol's checks first, the same `bench` runs: a bad object is named before any view.
+    reach::check_size(&name, &ext, &cfg.task_space)?;
     let setup = ReachSetup::new(obj, &cfg.world(), crate::seeds::bottleneck(0, &name))?;
     let b = setup.bottleneck();
     let ts = &cfg.task_space;
@@ -52,14 +53,15 @@ pub fn render_object(cfg: &Config, file: &Path, out: &Path) -> anyhow::Result<()
     third.render(&mut world.data)?.save_png(&out.join("scene.png"))?;
     let f = ext.footprint;
     println!(
-        "{name}: {:.1} × {:.1} cm, {:.1} cm tall; bottleneck (seed 0) {:.1} cm above the table; wrote {}/{{wrist_start,wrist_bottleneck,scene}}.png",
+        "{name}: {:.1} × {:.1} cm, {:.1} cm tall, fits the protocol (on the table, inside the task space at any yaw, \
+         its bottleneck reachable); bottleneck (seed 0) {:.1} cm above the table; wrote \
+         {}/{{wrist_start,wrist_bottleneck,scene}}.png",
         f.width() * 100.0,
         f.depth() * 100.0,
         ext.top * 100.0,
         b.translation.z * 100.0,
         out.display()
     );
-    size_check?;
     Ok(())
 }
 

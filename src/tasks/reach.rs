@@ -53,6 +53,9 @@ pub const CLEARANCE: f64 = 0.02;
 /// The bottleneck height above `top + CLEARANCE` is uniform in [0, HEIGHT_SPREAD], m.
 pub const HEIGHT_SPREAD: f64 = 0.03;
 
+/// How much of an object (m) must stand above the table for the camera to see it.
+pub const MIN_HEIGHT: f64 = 0.01;
+
 /// The least height the approach must descend from the start to the highest possible
 /// bottleneck, m: with less, f sees the object only from close up and the approach is no test.
 pub const MIN_APPROACH: f64 = 0.15;
@@ -61,6 +64,20 @@ pub const MIN_APPROACH: f64 = 0.15;
 /// the task space at any yaw, and its bottleneck leaves at least [`MIN_APPROACH`] of descent
 /// from the start height. The error names the object, its size and the limit.
 pub fn check_size(name: &str, ext: &Extent, ts: &crate::sim::settings::TaskSpace) -> Result<()> {
+    // On the table: the object's frame is the centre of its base on the table (z = 0). Geoms may
+    // reach into the table (the shoe's upper does, hidden by it), but the wrist camera must see
+    // the object.
+    if ext.top < MIN_HEIGHT {
+        return Err(Error::Invalid(format!(
+            "object '{name}' lies below the table: its highest point is at z = {:.1} cm (its geoms span z {:.1} … \
+             {:.1} cm in the object's frame, whose origin is the centre of its base on the table), so the camera \
+             cannot see it; move its geoms up so that it stands on the table (at least {:.0} cm of it above z = 0)",
+            ext.top * 100.0,
+            ext.bottom * 100.0,
+            ext.top * 100.0,
+            MIN_HEIGHT * 100.0
+        )));
+    }
     let f = &ext.footprint;
     let half = ts.size / 2.0;
     if f.radius() > half {
@@ -150,6 +167,8 @@ pub struct Extent {
     pub footprint: Footprint,
     /// Height of its highest point above the object frame's origin (the table), m.
     pub top: f64,
+    /// Height of its lowest point, m (0 for an object standing on the table).
+    pub bottom: f64,
 }
 
 /// Body and mocap indices of the object in one model.
@@ -196,7 +215,7 @@ impl ObjectHandle {
             lo = lo.inf(&p.coords);
             hi = hi.sup(&p.coords);
         }
-        Extent { footprint: Footprint { min_x: lo.x, min_y: lo.y, max_x: hi.x, max_y: hi.y }, top: hi.z }
+        Extent { footprint: Footprint { min_x: lo.x, min_y: lo.y, max_x: hi.x, max_y: hi.y }, top: hi.z, bottom: lo.z }
     }
 
     /// The object's outline on the table, in its own frame.
@@ -453,7 +472,11 @@ mod tests {
 
     #[test]
     fn bottleneck_draws_are_in_range_and_seeded() {
-        let ext = Extent { footprint: Footprint { min_x: -0.1, min_y: -0.05, max_x: 0.1, max_y: 0.05 }, top: 0.08 };
+        let ext = Extent {
+            footprint: Footprint { min_x: -0.1, min_y: -0.05, max_x: 0.1, max_y: 0.05 },
+            top: 0.08,
+            bottom: 0.0,
+        };
         for seed in 0..200 {
             let b = bottleneck_for(&ext, seed);
             let t = b.translation.vector;
