@@ -310,7 +310,13 @@ impl Cache {
         }
         let damaged = why != "absent";
         if damaged {
-            (self.notify)(&format!("cache: {} is damaged ({why}); rebuilding it", unit.id));
+            // Moved aside, never deleted: the user may want it back (or to see what went wrong).
+            let aside = self.move_aside(unit)?;
+            (self.notify)(&format!(
+                "cache: {} is damaged ({why}); moved it to {} and rebuilding it",
+                unit.id,
+                aside.display()
+            ));
         }
         let tb = Instant::now();
         let value = build()?;
@@ -319,6 +325,58 @@ impl Cache {
         drop(lock);
         self.record(unit, if damaged { Outcome::Rebuilt(why) } else { Outcome::Built }, t, build_seconds);
         Ok(value)
+    }
+
+    /// Moves whatever is at `unit`'s path (a damaged unit, a stray file) to
+    /// `<cache>/damaged/<kind>/<scene>/<name>-<key>.<unix time>-<pid>-<k>`; returns where.
+    fn move_aside(&self, unit: &Unit) -> Result<PathBuf> {
+        let from = self.dir(unit);
+        let secs = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map(|d| d.as_secs()).unwrap_or(0);
+        let base = self.root.join("damaged").join(&unit.id.kind).join(&unit.id.scene);
+        let name = |k: usize| format!("{}-{}.{secs}-{}-{k}", unit.id.name, unit.key, std::process::id());
+        let to = (0..).map(|k| base.join(name(k))).find(|p| std::fs::symlink_metadata(p).is_err()).unwrap_or_default();
+        if let Some(p) = to.parent() {
+            std::fs::create_dir_all(p).map_err(Error::io("creating", p))?;
+        }
+        if std::fs::symlink_metadata(&from).is_ok() {
+            std::fs::rename(&from, &to).map_err(Error::io("moving aside", &from))?;
+        }
+        Ok(to)
+    }
+
+    /// Removes the temporaries of writes whose process is dead (a killed run's `.NAME.tmp-PID-N`
+    /// beside its units); returns how many and their bytes. Live processes' temporaries are
+    /// left alone, so a concurrent run is never disturbed.
+    pub fn sweep_leftovers(&self) -> (usize, u64) {
+        fn size(p: &Path) -> u64 {
+            match std::fs::symlink_metadata(p) {
+                Ok(m) if m.is_dir() => {
+                    std::fs::read_dir(p).map(|rd| rd.flatten().map(|e| size(&e.path())).sum()).unwrap_or(0)
+                }
+                Ok(m) => m.len(),
+                Err(_) => 0,
+            }
+        }
+        let (mut n, mut bytes) = (0, 0);
+        let level = |d: &Path| -> Vec<PathBuf> {
+            std::fs::read_dir(d).map(|rd| rd.flatten().map(|e| e.path()).collect()).unwrap_or_default()
+        };
+        for kind in level(&self.root).into_iter().filter(|p| p.is_dir()) {
+            for scene in level(&kind).into_iter().filter(|p| p.is_dir()) {
+                for p in level(&scene) {
+                    let name = p.file_name().and_then(|s| s.to_str()).unwrap_or_default();
+                    match crate::files::temp_owner(name) {
+                        Some(pid) if !crate::files::process_alive(pid) => {
+                            bytes += size(&p);
+                            let gone = if p.is_dir() { std::fs::remove_dir_all(&p) } else { std::fs::remove_file(&p) };
+                            n += gone.is_ok() as usize;
+                        }
+                        _ => {}
+                    }
+                }
+            }
+        }
+        (n, bytes)
     }
 
     fn store<T: Artefact>(&self, unit: &Unit, value: &T, build_seconds: f64) -> Result<()> {
@@ -476,5 +534,48 @@ mod tests {
             }
         });
         assert_eq!(builds.load(std::sync::atomic::Ordering::SeqCst), 1);
+    }
+
+    #[test]
+    fn a_stray_file_at_a_units_path_is_moved_aside_and_the_unit_built_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let c = Cache::new(dir.path());
+        let u = unit(5);
+        std::fs::create_dir_all(c.dir(&u).parent().unwrap()).unwrap();
+        std::fs::write(c.dir(&u), b"not a unit").unwrap();
+        let v: Value = c.get_or_build(&u, || Ok(Value(vec![1.0]))).unwrap();
+        assert_eq!(v.0, vec![1.0]);
+        let again: Value = c.get_or_build(&u, || panic!("must be reused")).unwrap();
+        assert_eq!(again.0, vec![1.0]);
+        // The stray file is kept under damaged/, byte for byte; no temporary is left.
+        let aside: Vec<_> = std::fs::read_dir(dir.path().join("damaged/things/scene")).unwrap().flatten().collect();
+        assert_eq!(aside.len(), 1);
+        assert_eq!(std::fs::read(aside[0].path()).unwrap(), b"not a unit");
+        let left: Vec<_> = std::fs::read_dir(c.dir(&u).parent().unwrap())
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().contains(".tmp-"))
+            .collect();
+        assert!(left.is_empty(), "{left:?}");
+    }
+
+    #[test]
+    fn leftovers_of_dead_processes_are_swept_and_live_ones_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let c = Cache::new(dir.path());
+        let scene = dir.path().join("datasets/mug");
+        std::fs::create_dir_all(&scene).unwrap();
+        // A pid far above the kernel's limit is never alive; ours is.
+        let dead = scene.join(".D-s0-abc.tmp-999999999-0");
+        std::fs::create_dir_all(&dead).unwrap();
+        std::fs::write(dead.join("images.bin"), vec![0u8; 1000]).unwrap();
+        let live = scene.join(format!(".D-s1-abc.tmp-{}-3", std::process::id()));
+        std::fs::create_dir_all(&live).unwrap();
+        let unit_dir = scene.join("D-s0-abc");
+        std::fs::create_dir_all(&unit_dir).unwrap();
+        assert_eq!(c.sweep_leftovers(), (1, 1000));
+        assert!(!dead.exists() && live.exists() && unit_dir.exists());
+        assert_eq!(crate::files::temp_owner(".reaching.tmp-42-7.png"), Some(42));
+        assert_eq!(crate::files::temp_owner("D-s0-abc"), None);
     }
 }

@@ -28,20 +28,54 @@ fn create_parent(path: &Path) -> Result<()> {
     }
 }
 
-/// Moves a finished temporary file or directory onto `path` (replacing a directory there).
+/// Moves a finished temporary file or directory onto `path` (replacing a directory there); on
+/// failure the temporary is removed, so no error leaves a partial file behind.
 pub fn commit(tmp: &Path, path: &Path) -> Result<()> {
-    if tmp.is_dir() && path.is_dir() {
-        std::fs::remove_dir_all(path).map_err(Error::io("removing", path))?;
+    let r = (|| {
+        if tmp.is_dir() && path.is_dir() {
+            std::fs::remove_dir_all(path).map_err(Error::io("removing", path))?;
+        }
+        std::fs::rename(tmp, path).map_err(Error::io("renaming into", path))
+    })();
+    if r.is_err() {
+        remove_any(tmp);
     }
-    std::fs::rename(tmp, path).map_err(Error::io("renaming into", path))
+    r
 }
 
-/// Writes `contents` to `path` atomically, creating its directory.
+/// Removes a file or a directory tree, ignoring errors (cleanup of our own temporaries).
+fn remove_any(p: &Path) {
+    if p.is_dir() {
+        let _ = std::fs::remove_dir_all(p);
+    } else {
+        let _ = std::fs::remove_file(p);
+    }
+}
+
+/// Writes `contents` to `path` atomically, creating its directory; a failed write (disk full)
+/// leaves nothing behind.
 pub fn write_atomic(path: &Path, contents: &[u8]) -> Result<()> {
     create_parent(path)?;
     let tmp = temp_sibling(path);
-    std::fs::write(&tmp, contents).map_err(Error::io("writing", &tmp))?;
+    if let Err(e) = std::fs::write(&tmp, contents) {
+        remove_any(&tmp);
+        return Err(Error::io("writing", &tmp)(e));
+    }
     commit(&tmp, path)
+}
+
+/// The process id in a temporary's name from [`temp_sibling`] (`.NAME.tmp-PID-N[.EXT]`).
+pub fn temp_owner(name: &str) -> Option<u32> {
+    if !name.starts_with('.') {
+        return None;
+    }
+    let rest = &name[name.rfind(".tmp-")? + 5..];
+    rest.split('-').next()?.parse().ok()
+}
+
+/// Whether process `pid` is alive on this machine.
+pub fn process_alive(pid: u32) -> bool {
+    Path::new("/proc").join(pid.to_string()).exists()
 }
 
 /// Builds the directory `dir` atomically: `fill` writes its files into a temporary directory,

@@ -149,7 +149,18 @@ fn open_cache(dir: PathBuf, out: &std::path::Path, merge: bool, shard: Option<Sh
         crate::cache::ensure_writable(&dir)?;
     }
     let policy = if merge { Policy::Require } else { Policy::Build };
-    Ok(Cache::new(dir).with_policy(policy).with_notify(Box::new(|m| eprintln!("{m}"))))
+    let cache = Cache::new(dir).with_policy(policy).with_notify(Box::new(|m| eprintln!("{m}")));
+    if !merge {
+        let (n, bytes) = cache.sweep_leftovers();
+        if n > 0 {
+            eprintln!(
+                "cache: removed {n} leftover temporaries of killed runs ({:.1} MB) from {}",
+                bytes as f64 / 1e6,
+                cache.root().display()
+            );
+        }
+    }
+    Ok(cache)
 }
 
 /// The provenance of a finished run; `p` was taken when it started (the source's commit then: a
