@@ -232,6 +232,27 @@ fn bench_inputs_fail_before_any_work() {
         &["--poses"],
         "no poses",
     ));
+    // --record is written at the end: it is probed at the start.
+    let blocker = d.join("a-file");
+    std::fs::write(&blocker, b"x").unwrap();
+    let rec = blocker.join("videos");
+    times.push(fails_fast(
+        &[
+            "bench",
+            "imitation",
+            "--tasks",
+            "knife",
+            "--quick",
+            "--record",
+            rec.to_str().unwrap(),
+            "--out",
+            out,
+            "--cache",
+            cache,
+        ],
+        &["--record", "a-file"],
+        "unwritable --record",
+    ));
     // Counts with no sane size: each flag has an upper bound, checked before any work.
     for (args, flag) in [
         (vec!["bench", "reaching", "--objects", "mug", "--poses", "1000000000"], "--poses"),

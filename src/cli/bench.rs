@@ -392,6 +392,10 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
     use crate::bench::imitation::{self, ImitationOptions};
     let t0 = Instant::now();
     let cache = open_cache(a.common.apply(&mut cfg)?, &a.out, merge, a.shard)?;
+    // --record is written after collection and training: probe it before any of that.
+    if let Some(dir) = &a.record {
+        crate::files::ensure_writable_dir(dir, "--record")?;
+    }
     let (seeds, poses, stem) = preset(&a.common, a.draw.thorough, a.poses, (20, 100), "imitation")?;
     let mut started = Provenance::new(&cfg, a.common.seed, &seeds.0);
     started.smoke = a.common.quick;
