@@ -325,3 +325,16 @@ fn speeds_that_would_hang_a_run_are_refused() {
         rejects(&c2f(&["--config", f.to_str().unwrap(), "config"]), &[key, "60 s"], key);
     }
 }
+
+#[test]
+fn help_lists_only_the_options_a_subcommand_accepts() {
+    let help = |args: &[&str]| String::from_utf8_lossy(&c2f(args).stdout).into_owned();
+    assert!(help(&["bench", "reaching", "--help"]).contains("--shard"));
+    for bench in ["reaching", "imitation"] {
+        let h = help(&["merge", bench, "--help"]);
+        assert!(h.contains("--poses") && !h.contains("--shard"), "merge {bench} --help:\n{h}");
+    }
+    let h = help(&["merge", "--help"]);
+    assert!(h.contains("reaching") && !h.contains("ablation"), "merge --help:\n{h}");
+    rejects(&c2f(&["merge", "ablation"]), &["ablation"], "merge ablation");
+}

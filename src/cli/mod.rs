@@ -100,7 +100,7 @@ pub enum Command {
     /// Write a table from a cache that `bench ... --shard i/n` runs filled (every unit must be
     /// there; nothing is trained or rerun). Takes the same options as the bench, minus --shard.
     #[command(subcommand)]
-    Merge(BenchCommand),
+    Merge(MergeCommand),
     /// Write a finished run's files (.md, .csv, .tex, .png, .json) again from its .json, with this
     /// commit's layout: nothing is simulated or trained; the header says both commits.
     Report {
@@ -181,9 +181,17 @@ pub enum BenchCommand {
     /// Table II: the full method on the eight tasks (the project's main job).
     Imitation(bench::ImitationArgs),
     /// One factor at a time on the reaching objects (D size, schedule, budget, width, jitter, K,
-    /// E size):
-    /// results/ablations.{md,csv,json,png}.
+    /// E size, input, D's start sampling, realism): results/ablations.{md,csv,json,png}.
     Ablation(bench::AblationArgs),
+}
+
+/// The benches a sharded run can be merged for (an ablation runs in one process).
+#[derive(Debug, Subcommand)]
+pub enum MergeCommand {
+    /// Table I from the shards' units.
+    Reaching(bench::ReachingArgs),
+    /// Table II from the shards' units.
+    Imitation(bench::ImitationArgs),
 }
 
 /// Most test poses per scene a command takes: past it a run is a typo, not an experiment.
@@ -278,6 +286,21 @@ pub fn load_config(path: Option<&PathBuf>) -> crate::Result<Config> {
     }
 }
 
+/// The command line as clap parses it, with the options a subcommand refuses hidden from its
+/// help (`merge` takes a bench's options but never `--shard`).
+pub fn command() -> clap::Command {
+    use clap::CommandFactory;
+    Cli::command().mut_subcommand("merge", |m| {
+        ["reaching", "imitation"].iter().fold(m, |m, b| m.mut_subcommand(*b, |c| c.mut_arg("shard", |a| a.hide(true))))
+    })
+}
+
+/// Parses the process's arguments with [`command`].
+fn parse() -> Result<Cli, clap::Error> {
+    use clap::FromArgMatches;
+    Cli::from_arg_matches(&command().try_get_matches()?)
+}
+
 /// Runs a parsed command line.
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     let cfg = load_config(cli.config.as_ref())?;
@@ -301,14 +324,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::TasksReport { out, poses, seed } => tasks::report(&cfg, &out, poses, seed),
         Command::Bench(BenchCommand::Reaching(args)) => bench::reaching(cfg, &args, false),
         Command::Bench(BenchCommand::Imitation(args)) => bench::imitation(cfg, &args, false),
-        Command::Merge(BenchCommand::Reaching(args)) => bench::reaching(cfg, &args, true),
-        Command::Merge(BenchCommand::Imitation(args)) => bench::imitation(cfg, &args, true),
+        Command::Merge(MergeCommand::Reaching(args)) => bench::reaching(cfg, &args, true),
+        Command::Merge(MergeCommand::Imitation(args)) => bench::imitation(cfg, &args, true),
         Command::Bench(BenchCommand::Ablation(args)) => bench::ablation(cfg, &args),
-        Command::Merge(BenchCommand::Ablation(_)) => {
-            anyhow::bail!(
-                "an ablation runs in one process (no --shard), so there is nothing to merge; run `c2f bench ablation`"
-            )
-        }
         Command::Report { json, out } => {
             let out = out.unwrap_or_else(|| json.parent().map(PathBuf::from).unwrap_or_default());
             let rendered = crate::report::Rendered {
@@ -364,7 +382,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
 /// Entry point of the binary.
 pub fn main() -> ExitCode {
     // Bad arguments exit with 1 like every other bad input (clap would use 2); help and version 0.
-    let cli = match Cli::try_parse() {
+    let cli = match parse() {
         Ok(c) => c,
         Err(e) => {
             let _ = e.print();
