@@ -305,6 +305,7 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Resul
     let t0 = Instant::now();
     let cache = open_cache(a.common.apply(&mut cfg)?, &a.out, merge, a.shard)?;
     let (seeds, poses, stem) = preset(&a.common, a.draw.thorough, a.poses, (5, 25), "reaching")?;
+    let stem = format!("{stem}{}", a.draw.pose_range.stem_suffix());
     let mut started = Provenance::new(&cfg, a.common.seed, &seeds.0);
     started.smoke = a.common.quick;
     let poses = if a.common.quick { poses.min(2) } else { poses };
@@ -397,6 +398,7 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
         crate::files::ensure_writable_dir(dir, "--record")?;
     }
     let (seeds, poses, stem) = preset(&a.common, a.draw.thorough, a.poses, (20, 100), "imitation")?;
+    let stem = format!("{stem}{}", a.draw.pose_range.stem_suffix());
     let mut started = Provenance::new(&cfg, a.common.seed, &seeds.0);
     started.smoke = a.common.quick;
     let poses = if a.common.quick { poses.min(3) } else { poses };
