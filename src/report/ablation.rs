@@ -93,6 +93,33 @@ pub struct AblationReport {
     pub factors: Vec<FactorSummary>,
     /// The data-efficiency finding (when D's size ran).
     pub findings: Vec<Finding>,
+    /// The test poses' reading (absent in older runs: see [`AblationReport::reading`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub pose_range: Option<crate::tasks::poses::PoseRange>,
+}
+
+impl AblationReport {
+    /// The test poses' reading. Older runs did not record it: an ablation before the two readings
+    /// (three methods, no Oracle column) drew centre poses; one with the Oracle column but no
+    /// record ran with `--pose-range` as its command line says (inside without it).
+    pub fn reading(&self) -> crate::tasks::poses::PoseRange {
+        use crate::tasks::poses::PoseRange;
+        if let Some(r) = self.pose_range {
+            return r;
+        }
+        let words: Vec<&str> = self.provenance.command.split_whitespace().collect();
+        if let Some(i) = words.iter().position(|w| *w == "--pose-range") {
+            return words.get(i + 1).and_then(|w| w.parse().ok()).unwrap_or(PoseRange::Centre);
+        }
+        let oracle = crate::estimate::Method::Oracle.name();
+        let has_oracle =
+            self.factors.iter().flat_map(|f| &f.levels).any(|l| l.methods.iter().any(|m| m.method == oracle));
+        if has_oracle {
+            PoseRange::Inside
+        } else {
+            PoseRange::Centre
+        }
+    }
 }
 
 fn pairs(
@@ -214,12 +241,15 @@ pub fn report(
                         "mm",
                         &p,
                         false,
-                        0xAB1C,
+                        crate::seeds::report(&format!("ablation/d-size/{}", w[1].level.label)),
                     )
                 })
                 .collect();
-            let curve: Vec<String> =
-                levels.iter().map(|l| format!("{}: {} mm", l.label, fmt1(l.methods[1].pos_mm.mean))).collect();
+            // By name: the methods' order is the run's (older runs had no Oracle column).
+            let fp_mean = |l: &LevelSummary| {
+                l.methods.iter().find(|m| m.method == fp).map(|m| m.pos_mm.mean).unwrap_or(f64::NAN)
+            };
+            let curve: Vec<String> = levels.iter().map(|l| format!("{}: {} mm", l.label, fmt1(fp_mean(l)))).collect();
             findings.push(Finding::new(
                 "More data collection improves f (each larger D lowers Filtering (Prior)'s position error)",
                 format!("mean position error of Filtering (Prior): {}", curve.join(", ")),
@@ -229,7 +259,8 @@ pub fn report(
         }
         factors.push(FactorSummary { name: fr.factor.name.to_string(), what: fr.factor.what.to_string(), levels });
     }
-    AblationReport { provenance, objects: objects.to_vec(), poses, seeds: seeds.to_vec(), factors, findings }
+    let pose_range = runs.first().and_then(|f| f.levels.first()).map(|l| l.run.pose_range);
+    AblationReport { provenance, objects: objects.to_vec(), poses, seeds: seeds.to_vec(), factors, findings, pose_range }
 }
 
 fn markdown(r: &AblationReport, stem: &str) -> String {
@@ -243,13 +274,15 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
          sign-flip p. f val: f's validation RMS x mm, y mm, yaw °; f at h, g at h (factors that change g): each network's \
          RMS x mm, y mm, yaw ° on the at-h check's 100 held-out views at the bottleneck height; built here: the \
          collection and training this run did for the level (0 where its datasets and networks were read back from \
-         the cache, as the base level's are after its first factor). Test poses over the \
-         whole task space. `c2f bench ablation --full` adds the costly levels.\n\n",
+         the cache, as the base level's are after its first factor). Test poses: {} (`--pose-range {}`). \
+         `c2f bench ablation --full` adds the costly levels.\n\n",
         r.objects.len(),
         r.objects.join(", "),
         r.poses,
         r.seeds.len(),
-        r.seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(",")
+        r.seeds.iter().map(|s| s.to_string()).collect::<Vec<_>>().join(","),
+        r.reading().describe(),
+        r.reading().name()
     ));
     if !r.findings.is_empty() {
         s.push_str("## Finding\n\n");
