@@ -151,3 +151,37 @@ fn readings_puts_two_runs_findings_side_by_side_and_refuses_two_benches() {
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("same bench"));
 }
+
+#[test]
+fn report_refuses_a_file_that_disagrees_with_itself() {
+    let r = root().join("results");
+    let tmp = tempfile::tempdir().unwrap();
+    let doc =
+        |name: &str| -> serde_json::Value { serde_json::from_slice(&std::fs::read(r.join(name)).unwrap()).unwrap() };
+    let refuse = |v: serde_json::Value, names: &[&str], case: &str| {
+        let f = tmp.path().join(format!("{case}.json"));
+        std::fs::write(&f, serde_json::to_vec(&v).unwrap()).unwrap();
+        let out = tmp.path().join(case);
+        let o = c2f(&["report", f.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+        let e = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(1), "{case}: {e}");
+        for n in names {
+            assert!(e.contains(n), "{case}: the message does not name {n:?}:\n{e}");
+        }
+        assert!(!out.join(format!("{case}.md")).exists(), "{case}: rendered anyway");
+    };
+    let mut v = doc("reaching.json");
+    v["episodes"] = serde_json::json!([]);
+    refuse(v, &["has 0 episodes", "does not agree with itself"], "no-episodes");
+    let mut v = doc("reaching.json");
+    v["poses_per_object"] = serde_json::json!(1_000_000_000u64);
+    refuse(v, &["1000000000 poses"], "huge-poses");
+    let mut v = doc("reaching.json");
+    let e = v["episodes"][0]["pos_mm"].as_f64().unwrap();
+    v["episodes"][0]["pos_mm"] = serde_json::json!(e + 50.0);
+    refuse(v, &["from its episodes"], "edited-error");
+    let mut v = doc("imitation.json");
+    let s = v["episodes"][0]["success"].as_bool().unwrap();
+    v["episodes"][0]["success"] = serde_json::json!(!s);
+    refuse(v, &["success on", "from its episodes"], "edited-success");
+}

@@ -246,9 +246,8 @@ pub fn report(
                 })
                 .collect();
             // By name: the methods' order is the run's (older runs had no Oracle column).
-            let fp_mean = |l: &LevelSummary| {
-                l.methods.iter().find(|m| m.method == fp).map(|m| m.pos_mm.mean).unwrap_or(f64::NAN)
-            };
+            let fp_mean =
+                |l: &LevelSummary| l.methods.iter().find(|m| m.method == fp).map(|m| m.pos_mm.mean).unwrap_or(f64::NAN);
             let curve: Vec<String> = levels.iter().map(|l| format!("{}: {} mm", l.label, fmt1(fp_mean(l)))).collect();
             findings.push(Finding::new(
                 "More data collection improves f (each larger D lowers Filtering (Prior)'s position error)",
@@ -260,7 +259,15 @@ pub fn report(
         factors.push(FactorSummary { name: fr.factor.name.to_string(), what: fr.factor.what.to_string(), levels });
     }
     let pose_range = runs.first().and_then(|f| f.levels.first()).map(|l| l.run.pose_range);
-    AblationReport { provenance, objects: objects.to_vec(), poses, seeds: seeds.to_vec(), factors, findings, pose_range }
+    AblationReport {
+        provenance,
+        objects: objects.to_vec(),
+        poses,
+        seeds: seeds.to_vec(),
+        factors,
+        findings,
+        pose_range,
+    }
 }
 
 fn markdown(r: &AblationReport, stem: &str) -> String {

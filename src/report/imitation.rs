@@ -83,6 +83,43 @@ pub struct PaperRow {
     pub average: f64,
 }
 
+impl ImitationReport {
+    /// Checks the file against itself before it is rendered: its episodes complete (every task,
+    /// seed and method holds `poses_per_task`), and every row's success recomputed from them
+    /// equal to the stored one. A file that fails is refused, not rendered.
+    pub fn check(&self) -> Result<()> {
+        let names: Vec<String> = self.methods.iter().map(|r| r.name.clone()).collect();
+        crate::report::document::check_cells(
+            "imitation result",
+            &self.tasks,
+            &self.seeds,
+            &names,
+            self.poses_per_task,
+            self.episodes.iter().map(|e| (e.task.as_str(), e.seed, e.method.as_str())),
+        )?;
+        use crate::report::document::same_number as same;
+        for r in &self.methods {
+            let again = method_row(&r.name, &self.episodes, &self.tasks, &self.seeds);
+            let bad = self
+                .tasks
+                .iter()
+                .find(|t| !same(again.success_pct[*t], r.success_pct.get(*t).copied().unwrap_or(f64::NAN)));
+            if let Some(t) = bad.or(if same(again.average, r.average) { None } else { self.tasks.first() }) {
+                return Err(crate::error::Error::Invalid(format!(
+                    "imitation result: {}'s success on {t} is {:?} % in the file but {:.1} % from its episodes (average \
+                     {:.1} against {:.1}); the file does not agree with itself",
+                    r.name,
+                    r.success_pct.get(t),
+                    again.success_pct[t],
+                    r.average,
+                    again.average
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
 fn pct(eps: &[&Episode]) -> f64 {
     if eps.is_empty() {
         f64::NAN

@@ -115,6 +115,42 @@ pub struct ReachingReport {
     pub episodes: Vec<Episode>,
 }
 
+impl ReachingReport {
+    /// Checks the file against itself before it is rendered: its episodes complete (every
+    /// object, seed and method holds `poses_per_object`), and every row of the table recomputed
+    /// from them equal to the stored one. A file that fails is refused, not rendered.
+    pub fn check(&self) -> Result<()> {
+        let names: Vec<String> = self.methods.iter().map(|r| r.name.clone()).collect();
+        crate::report::document::check_cells(
+            "reaching result",
+            &self.objects,
+            &self.seeds,
+            &names,
+            self.poses_per_object,
+            self.episodes.iter().map(|e| (e.object.as_str(), e.seed, e.method.as_str())),
+        )?;
+        let again = table(&self.episodes, &self.objects, &names, &self.seeds);
+        use crate::report::document::same_number as same;
+        for (a, b) in again.iter().zip(&self.methods) {
+            let pairs = [
+                (a.pos_mm.mean, b.pos_mm.mean, "position mean"),
+                (a.pos_mm.min, b.pos_mm.min, "position min"),
+                (a.pos_mm.max, b.pos_mm.max, "position max"),
+                (a.ori_deg.mean, b.ori_deg.mean, "orientation mean"),
+                (a.hpos_mm.mean, b.hpos_mm.mean, "horizontal position mean"),
+            ];
+            if let Some((x, y, what)) = pairs.iter().find(|(x, y, _)| !same(*x, *y)) {
+                return Err(crate::error::Error::Invalid(format!(
+                    "reaching result: {}'s {what} is {y} in the file but {x} from its episodes; the file does not agree \
+                     with itself",
+                    b.name
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Table I for one method over `episodes` (one seed's): per object over its poses, then
 /// averaged over objects.
 fn seed_row(episodes: &[&Episode], objects: &[String], method: &str, seed: u64) -> SeedRow {

@@ -72,10 +72,15 @@ pub fn rerender(json: &Path, out: &Path, rendered: Rendered) -> Result<(ResultKi
         serde_json::to_value(&rendered).map_err(|e| Error::Invalid(format!("encoding the rendering: {e}")))?;
     match kind {
         ResultKind::Imitation => {
-            imitation::write(&serde_json::from_value(value).map_err(|e| decode("bench imitation", e))?, out, &stem)?
+            let r: imitation::ImitationReport =
+                serde_json::from_value(value).map_err(|e| decode("bench imitation", e))?;
+            r.check().map_err(|e| Error::Invalid(format!("{}: {e}", json.display())))?;
+            imitation::write(&r, out, &stem)?
         }
         ResultKind::Reaching => {
-            reaching::write(&serde_json::from_value(value).map_err(|e| decode("bench reaching", e))?, out, &stem)?
+            let r: reaching::ReachingReport = serde_json::from_value(value).map_err(|e| decode("bench reaching", e))?;
+            r.check().map_err(|e| Error::Invalid(format!("{}: {e}", json.display())))?;
+            reaching::write(&r, out, &stem)?
         }
         ResultKind::Equivalence => {
             let e: super::equivalence::Equivalence =
