@@ -5,16 +5,29 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo run --release -- tasks-report
+# Both readings of the paper's test poses: inside (the default, STEM.*) and centre (STEM-centre.*);
+# they share every dataset and network, so the second costs episodes only.
 cargo run --release -- bench reaching
+cargo run --release -- bench reaching --pose-range centre
 cargo run --release -- bench imitation
+cargo run --release -- bench imitation --pose-range centre
+cargo run --release -- readings results/reaching.json results/reaching-centre.json --stem reaching-readings
+cargo run --release -- readings results/imitation.json results/imitation-centre.json --stem imitation-readings
 cargo run --release -- bench ablation   # about an hour on 2 cores
-# The data-efficiency curve with 3 training seeds.
-cargo run --release -- bench ablation --factors d-size --seeds 3 --out results/ablation-d-size
+# What the verdicts depend on: D's start sampling and the simulator's realism, under both readings.
+cargo run --release -- bench ablation --factors d-start --out results/ablation-d-start
+cargo run --release -- bench ablation --factors d-start --pose-range centre --out results/ablation-d-start-centre
+cargo run --release -- bench ablation --factors realism --out results/ablation-realism
+cargo run --release -- bench ablation --factors realism --pose-range centre --out results/ablation-realism-centre
+# The data-efficiency curve with 3 training seeds, to 400 trajectories (--full).
+cargo run --release -- bench ablation --factors d-size --full --seeds 3 --out results/ablation-d-size
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
 # The thorough runs (3 training seeds; hours on 2 cores; every unit is cached, so they resume).
 cargo run --release -- bench imitation --thorough --seeds 3
+cargo run --release -- bench imitation --thorough --seeds 3 --pose-range centre
 cargo run --release -- bench reaching --thorough --seeds 3
+cargo run --release -- bench reaching --thorough --seeds 3 --pose-range centre
 # The README's videos (a knife episode per method); its table goes elsewhere, not over Table II.
 cargo run --release -- bench imitation --tasks knife --poses 1 --record results/videos --out "${TMPDIR:-/tmp}/c2f-knife-videos"
 # The kernels' equivalence test: Table I with the deterministic kernels only (checkout 55c4320,
