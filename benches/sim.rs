@@ -4,7 +4,9 @@
 //! the arm scene, and one IK update.
 //!
 //! Run: `cargo bench --bench sim`; with `C2F_PEER_PYTHON=/path/to/python` (a Python with
-//! `pip install mujoco==3.17.0`) it times MuJoCo's Python renderer too.
+//! `pip install mujoco==3.17.0`) it times MuJoCo's Python renderer too. It also times the wrist
+//! render on each offscreen backend, EGL and OSMesa, side by side: one backend per process (MuJoCo
+//! binds its GL loader once), so the bench runs itself once per backend, alternating.
 
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -146,7 +148,53 @@ criterion_group! {
     targets = bench_render, bench_physics, bench_ik
 }
 
+/// The culled wrist render's fps on this process's backend (`C2F_GL`), for the parent's table.
+fn backend_child() {
+    let cfg = Config::default();
+    let mut world = World::load("arm", &cfg.world()).expect("arm");
+    world.teleport_joints(&Joints::from(c2f::sim::robot::HOME));
+    let mut cam = Camera::wrist(world.model(), &world.arm, 64).expect("wrist camera");
+    let f = fps(&mut cam, &mut world, 2.0);
+    let b = c2f::sim::gl::chosen().map(|b| b.name()).unwrap_or("none");
+    println!("BACKEND {b} FPS {f:.1}");
+}
+
+/// The wrist render on EGL and on OSMesa, three alternating rounds in child processes.
+fn backends_side_by_side() {
+    let Ok(me) = std::env::current_exe() else { return };
+    let run = |b: &str| -> Option<(String, f64)> {
+        let out = std::process::Command::new(&me).env("C2F_BENCH_BACKEND_CHILD", "1").env("C2F_GL", b).output().ok()?;
+        let text = String::from_utf8_lossy(&out.stdout);
+        let line = text.lines().find(|l| l.starts_with("BACKEND "))?;
+        let w: Vec<&str> = line.split_whitespace().collect();
+        Some((w.get(1)?.to_string(), w.get(3)?.parse().ok()?))
+    };
+    let (mut egl, mut osmesa) = (vec![], vec![]);
+    for _ in 0..3 {
+        egl.extend(run("egl").filter(|(b, _)| b == "egl").map(|(_, f)| f));
+        osmesa.extend(run("osmesa").filter(|(b, _)| b == "osmesa").map(|(_, f)| f));
+    }
+    println!("wrist render 64x64 by offscreen backend (median of 3 alternating rounds, one process each):");
+    let show = |name: &str, v: &Vec<f64>| {
+        if v.is_empty() {
+            println!("  {name}: not available on this machine");
+        } else {
+            println!("  {name}: {:.0} fps", median(v.clone()));
+        }
+    };
+    show("EGL", &egl);
+    show("OSMesa", &osmesa);
+    if !egl.is_empty() && !osmesa.is_empty() {
+        println!("  OSMesa / EGL: {:.2}x", median(osmesa) / median(egl));
+    }
+}
+
 fn main() {
+    if std::env::var_os("C2F_BENCH_BACKEND_CHILD").is_some() {
+        backend_child();
+        return;
+    }
+    backends_side_by_side();
     benches();
     Criterion::default().configure_from_args().final_summary();
 }

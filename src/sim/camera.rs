@@ -19,9 +19,6 @@ use crate::sim::render::{RenderError, Renderer};
 use crate::sim::robot::ArmHandles;
 
 /// Packages that provide EGL on Debian/Ubuntu.
-pub const EGL_HINT: &str = "How to fix: install Mesa's EGL (Debian/Ubuntu: `apt-get install libegl1 libegl-mesa0 \
-libgl1-mesa-dri`); on headless machines Mesa's software device (llvmpipe) is enough. If EGL still fails, \
-check `EGL_PLATFORM` / `MESA_LOADER_DRIVER_OVERRIDE` in the environment.";
 
 /// An RGB image, row-major, top row first, 3 bytes per pixel.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -120,7 +117,10 @@ pub struct Camera {
 
 fn render_error(e: RenderError) -> Error {
     match e {
-        RenderError::Egl(m) => Error::Render { message: format!("the EGL renderer failed ({m})"), hint: EGL_HINT.into() },
+        RenderError::Egl(m) => Error::Render {
+            message: format!("the offscreen renderer failed ({m})"),
+            hint: crate::sim::gl::GL_HINT.into(),
+        },
         RenderError::OtherModel => Error::Invalid(
             "a camera was asked to draw the state of another model than the one it was built for (build one camera per scene)"
                 .into(),

@@ -3,6 +3,7 @@
 
 pub mod camera;
 pub mod check;
+pub mod gl;
 pub mod ik;
 pub mod motion;
 pub mod outline;

@@ -1,4 +1,4 @@
-//! One offscreen MuJoCo camera drawn through EGL, with exact view-frustum culling: a geom
+//! One offscreen MuJoCo camera drawn through EGL or OSMesa ([`super::gl`]), with exact view-frustum culling: a geom
 //! whose bounding sphere lies wholly outside the camera's view volume is dropped from the
 //! scene before MuJoCo draws it, so the picture is the same pixel for pixel and the renderer
 //! does less work.
@@ -28,14 +28,6 @@ use std::mem::ManuallyDrop;
 use std::num::NonZero;
 use std::sync::{Mutex, MutexGuard};
 
-use glutin::api::egl::context::PossiblyCurrentContext;
-use glutin::api::egl::device::Device;
-use glutin::api::egl::display::Display;
-use glutin::api::egl::surface::Surface;
-use glutin::config::{ConfigSurfaceTypes, ConfigTemplateBuilder};
-use glutin::context::{ContextApi, ContextAttributesBuilder, GlProfile, Version};
-use glutin::prelude::*;
-use glutin::surface::{PbufferSurface, SurfaceAttributesBuilder};
 use mujoco_rs::mujoco_c::{mjtObj, mjvGLCamera};
 use mujoco_rs::prelude::*;
 use mujoco_rs::vis_common::flip_image_vertically;
@@ -62,7 +54,7 @@ pub fn gl_lock() -> MutexGuard<'static, ()> {
 /// Why rendering failed (the caller turns it into its own error).
 #[derive(Debug)]
 pub enum RenderError {
-    /// No EGL device gave an offscreen context.
+    /// No offscreen GL context (EGL or OSMesa) could be made.
     Egl(String),
     /// `data` belongs to another model than the renderer was built for.
     OtherModel,
@@ -70,59 +62,7 @@ pub enum RenderError {
     ReadBack(String),
 }
 
-/// A GL context current on a pbuffer surface of one EGL device (public for the examples that
-/// draw with MuJoCo directly).
-pub struct Gl {
-    context: PossiblyCurrentContext,
-    surface: Surface<PbufferSurface>,
-}
-
-impl Gl {
-    /// The first EGL device that gives a context (Mesa's software device qualifies), made
-    /// current in this thread.
-    pub fn new(width: NonZero<u32>, height: NonZero<u32>) -> Result<Gl, RenderError> {
-        let devices = Device::query_devices().map_err(|e| RenderError::Egl(format!("no EGL devices ({e})")))?;
-        let mut last = String::from("EGL lists no devices");
-        for device in devices {
-            match Self::on_device(&device, width, height) {
-                Ok(gl) => return Ok(gl),
-                Err(e) => last = e.to_string(),
-            }
-        }
-        Err(RenderError::Egl(last))
-    }
-
-    fn on_device(device: &Device, width: NonZero<u32>, height: NonZero<u32>) -> glutin::error::Result<Gl> {
-        // SAFETY: `device` comes from `Device::query_devices`.
-        let display = unsafe { Display::with_device(device, None)? };
-        let template = ConfigTemplateBuilder::new()
-            .with_surface_type(ConfigSurfaceTypes::PBUFFER)
-            .with_alpha_size(0)
-            .with_depth_size(24)
-            .with_stencil_size(8)
-            .build();
-        // SAFETY: a valid display and template.
-        let config = unsafe { display.find_configs(template)? }
-            .next()
-            .ok_or(glutin::error::ErrorKind::NotSupported("no pbuffer configuration"))?;
-        let attrs = ContextAttributesBuilder::new()
-            .with_profile(GlProfile::Compatibility)
-            .with_context_api(ContextApi::OpenGl(Some(Version::new(2, 0))))
-            .build(None);
-        // SAFETY: display and config are valid; MuJoCo needs a compatibility profile.
-        let context = unsafe { display.create_context(&config, &attrs)? };
-        let surface_attrs = SurfaceAttributesBuilder::<PbufferSurface>::new().build(width, height);
-        // SAFETY: display and config are valid; the size is non-zero.
-        let surface = unsafe { display.create_pbuffer_surface(&config, &surface_attrs)? };
-        let context = context.make_current(&surface)?;
-        Ok(Gl { context, surface })
-    }
-
-    /// Makes this context current in this thread again (another camera may have taken it).
-    pub fn make_current(&self) -> Result<(), RenderError> {
-        self.context.make_current(&self.surface).map_err(|e| RenderError::Egl(format!("make current: {e}")))
-    }
-}
+pub use super::gl::Gl;
 
 /// One offscreen camera: RGB (and optionally depth in metres) of `width`×`height`, top row first.
 /// Not `Send`: build it in the thread that uses it.
