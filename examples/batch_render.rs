@@ -48,7 +48,7 @@ fn main() {
     }
 
     // Batched: one context, one scene updated per view, one viewport each, one readback.
-    let gl = Gl::new(NonZero::new(S as u32).expect("size"), NonZero::new(S as u32).expect("size")).expect("EGL");
+    let mut gl = Gl::new(NonZero::new(S as u32).expect("size"), NonZero::new(S as u32).expect("size")).expect("EGL");
     // SAFETY: a GL context is current in this thread.
     let mut con = unsafe { MjrContext::new(&model) };
     con.offscreen();
