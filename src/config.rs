@@ -121,8 +121,17 @@ impl Config {
         let cfg: Config = if text.trim().is_empty() {
             Config::default()
         } else {
-            serde_yaml::from_str(text)
-                .map_err(|e| Error::Config { source_name: source_name.to_string(), message: e.to_string() })?
+            serde_yaml::from_str(text).map_err(|e| {
+                let mut message = e.to_string();
+                // `{a: 1 b: 2}` reads as the key `a` with the string "1 b: 2"…
+                if message.contains("invalid type: string") && message.contains(' ') {
+                    message.push_str(
+                        "; if that line is a flow map (`{key: value, ...}`), a comma is probably missing between its \
+                         entries",
+                    );
+                }
+                Error::Config { source_name: source_name.to_string(), message }
+            })?
         };
         cfg.validate().map_err(|message| Error::Config { source_name: source_name.into(), message })?;
         Ok(cfg)

@@ -338,3 +338,32 @@ fn help_lists_only_the_options_a_subcommand_accepts() {
     assert!(h.contains("reaching") && !h.contains("ablation"), "merge --help:\n{h}");
     rejects(&c2f(&["merge", "ablation"]), &["ablation"], "merge ablation");
 }
+
+#[test]
+fn messages_name_the_real_fault_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("c.yaml");
+    std::fs::write(&f, "sim:\n  timestep: 0.0011\n").unwrap();
+    let o = c2f(&["--config", f.to_str().unwrap(), "config"]);
+    rejects(&o, &["sim.timestep", "whole number"], "odd timestep");
+    assert_eq!(stderr(&o).matches("configuration error").count(), 1, "{}", stderr(&o));
+    std::fs::write(&f, "sim: {control_hz: 30.0 motion: 1}\n").unwrap();
+    rejects(&c2f(&["--config", f.to_str().unwrap(), "config"]), &["sim.control_hz", "comma"], "flow map");
+    // A start height no object fits under is the task space's fault, not the object's.
+    std::fs::write(&f, "task_space:\n  start_height: 0.05\n").unwrap();
+    let o = c2f(&[
+        "--config",
+        f.to_str().unwrap(),
+        "bench",
+        "reaching",
+        "--objects",
+        "mug",
+        "--quick",
+        "--out",
+        dir.path().join("out").to_str().unwrap(),
+        "--cache",
+        dir.path().join("cache").to_str().unwrap(),
+    ]);
+    rejects(&o, &["task_space.start_height", "raise"], "start height");
+    assert!(!stderr(&o).contains("scale it down"), "{}", stderr(&o));
+}

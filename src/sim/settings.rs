@@ -131,7 +131,12 @@ impl SimConfig {
     pub fn validate(&self) -> std::result::Result<(), String> {
         positive("sim.control_hz", self.control_hz, 1000.0)?;
         positive("sim.timestep", self.timestep, 0.1)?;
-        self.substeps().map_err(|e| e.to_string())?;
+        // The message itself, not the error's "configuration error in sim: …" (the caller names
+        // the file).
+        self.substeps().map_err(|e| match e {
+            Error::Config { message, .. } => message,
+            other => other.to_string(),
+        })?;
         int("sim.settle_steps", self.settle_steps, 0, 100_000)?;
         positive("sim.settle_qvel", self.settle_qvel, 10.0)
     }

@@ -93,6 +93,20 @@ pub fn check_size(name: &str, ext: &Extent, ts: &crate::sim::settings::TaskSpace
         )));
     }
     let highest = ext.top + CLEARANCE + HEIGHT_SPREAD;
+    let tallest = ts.start_height - MIN_APPROACH - CLEARANCE - HEIGHT_SPREAD;
+    if tallest <= MIN_HEIGHT {
+        // No object could fit: the start height is at fault, not the object.
+        return Err(Error::Invalid(format!(
+            "task_space.start_height ({:.0} cm) leaves no room for the protocol: an approach needs {:.0} cm of descent \
+             above a bottleneck that is itself {:.0}–{:.0} cm above the object; raise task_space.start_height (the \
+             paper's: 50 cm) to at least {:.0} cm plus the objects' height",
+            ts.start_height * 100.0,
+            MIN_APPROACH * 100.0,
+            CLEARANCE * 100.0,
+            (CLEARANCE + HEIGHT_SPREAD) * 100.0,
+            (MIN_APPROACH + CLEARANCE + HEIGHT_SPREAD + MIN_HEIGHT) * 100.0
+        )));
+    }
     if ts.start_height - highest < MIN_APPROACH {
         return Err(Error::Invalid(format!(
             "object '{name}' is {:.1} cm tall: its bottleneck (up to {:.1} cm) leaves {:.1} cm of approach below the start \
