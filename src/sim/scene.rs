@@ -73,12 +73,32 @@ pub fn load_file(path: &Path) -> Result<Arc<MjModel>> {
         Ok(m) => Ok(Arc::new(m)),
         Err(e) => {
             let message = match e {
-                MjModelError::LoadFailed(s) => s,
+                // mujoco-rs keeps 100 bytes of MuJoCo's message: load once more for all of it.
+                MjModelError::LoadFailed(s) => full_load_error(path).unwrap_or(s),
                 other => format!("{other:?}"),
             };
             Err(Error::ModelLoad { path: path.to_path_buf(), message })
         }
     }
+}
+
+/// MuJoCo's whole message for a file that does not load (up to 4 kB), from a second load of it.
+fn full_load_error(path: &Path) -> Option<String> {
+    let c = std::ffi::CString::new(path.to_str()?).ok()?;
+    let mut buf = vec![0 as std::os::raw::c_char; 4096];
+    // SAFETY: a valid C path, no VFS and a buffer of the size given; a model that loads after
+    // all is freed at once.
+    let m = unsafe {
+        mujoco_rs::mujoco_c::mj_loadXML(c.as_ptr(), std::ptr::null(), buf.as_mut_ptr(), buf.len() as std::os::raw::c_int)
+    };
+    if !m.is_null() {
+        // SAFETY: the model was just made by mj_loadXML and is used nowhere else.
+        unsafe { mujoco_rs::mujoco_c::mj_deleteModel(m) };
+        return None;
+    }
+    // SAFETY: MuJoCo writes a NUL-terminated message into the buffer.
+    let msg = unsafe { std::ffi::CStr::from_ptr(buf.as_ptr()) }.to_string_lossy().trim().to_string();
+    (!msg.is_empty()).then_some(msg)
 }
 
 /// Loads a named scene.
