@@ -336,18 +336,24 @@ pub fn network(
 /// nothing.
 pub const DIVERGED_SPREADS: f64 = 3.0;
 
-/// The health check of a trained network: a validation error that is not finite, or is
-/// [`DIVERGED_SPREADS`] times the labels' spread, stops the run (no table is written from a
+/// The least position RMS (m) called diverged, whatever the spread: a smoke run's validation set
+/// can be one trajectory whose labels barely vary (4.7 mm), while 25 cm is wrong anywhere in a
+/// 40 cm task space.
+pub const DIVERGED_FLOOR: f64 = 0.25;
+
+/// The health check of a trained network: a validation error that is not finite, or above both
+/// [`DIVERGED_SPREADS`] times the labels' spread and [`DIVERGED_FLOOR`], stops the run (no table is written from a
 /// diverged network), naming the settings most likely at fault.
 pub fn healthy(t: &Trained, scene: &str, role: &str, cfg: &Config) -> Result<()> {
     let v = &t.info.val;
     let rms = (v.rms_x.powi(2) + v.rms_y.powi(2)).sqrt() / 2f64.sqrt();
-    if rms.is_finite() && v.rms_yaw.is_finite() && rms <= DIVERGED_SPREADS * v.label_std_pos.max(1e-6) {
+    if rms.is_finite() && v.rms_yaw.is_finite() && rms <= (DIVERGED_SPREADS * v.label_std_pos).max(DIVERGED_FLOOR) {
         return Ok(());
     }
     Err(Error::Invalid(format!(
         "{role} of {scene} diverged: its validation RMS error is {:.1} mm against a label spread of {:.1} mm \
-         (predicting the mean would score the spread); no table is written from it. Lower train.adam.lr (now {}), \
+         (predicting the mean would score the spread; the bound is 3 spreads, at least 25 cm); no table is written \
+         from it. Lower train.adam.lr (now {}), \
          or check train.* and the dataset (collect.*)",
         rms * 1e3,
         v.label_std_pos * 1e3,

@@ -89,7 +89,12 @@ fn full_load_error(path: &Path) -> Option<String> {
     // SAFETY: a valid C path, no VFS and a buffer of the size given; a model that loads after
     // all is freed at once.
     let m = unsafe {
-        mujoco_rs::mujoco_c::mj_loadXML(c.as_ptr(), std::ptr::null(), buf.as_mut_ptr(), buf.len() as std::os::raw::c_int)
+        mujoco_rs::mujoco_c::mj_loadXML(
+            c.as_ptr(),
+            std::ptr::null(),
+            buf.as_mut_ptr(),
+            buf.len() as std::os::raw::c_int,
+        )
     };
     if !m.is_null() {
         // SAFETY: the model was just made by mj_loadXML and is used nowhere else.
