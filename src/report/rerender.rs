@@ -17,6 +17,8 @@ pub enum ResultKind {
     Ablation,
     /// `equivalence` (two Table I runs compared).
     Equivalence,
+    /// `readings` (two runs' findings side by side).
+    Readings,
 }
 
 impl ResultKind {
@@ -25,6 +27,9 @@ impl ResultKind {
         let words: Vec<&str> = command.split_whitespace().collect();
         if words.get(1) == Some(&"equivalence") {
             return Some(ResultKind::Equivalence);
+        }
+        if words.get(1) == Some(&"readings") {
+            return Some(ResultKind::Readings);
         }
         let at = words.iter().position(|w| *w == "bench" || *w == "merge")?;
         match *words.get(at + 1)? {
@@ -51,7 +56,7 @@ pub fn rerender(json: &Path, out: &Path, rendered: Rendered) -> Result<(ResultKi
     })?;
     let kind = ResultKind::of_command(command).ok_or_else(|| {
         Error::Invalid(format!(
-            "{}: its command `{command}` is none of bench imitation, reaching, ablation or equivalence",
+            "{}: its command `{command}` is none of bench imitation, reaching, ablation, equivalence or readings",
             json.display()
         ))
     })?;
@@ -86,6 +91,10 @@ pub fn rerender(json: &Path, out: &Path, rendered: Rendered) -> Result<(ResultKi
             let e: super::equivalence::Equivalence =
                 serde_json::from_value(value).map_err(|e| decode("equivalence", e))?;
             e.write(out, &stem)?
+        }
+        ResultKind::Readings => {
+            let r: super::readings::Readings = serde_json::from_value(value).map_err(|e| decode("readings", e))?;
+            r.write(out, &stem)?
         }
         ResultKind::Ablation => {
             ablation::write(&serde_json::from_value(value).map_err(|e| decode("bench ablation", e))?, out, &stem)?
