@@ -132,8 +132,8 @@ impl Readings {
             .as_ref()
             .map(|r| {
                 format!(
-                    "- rendered again from its .json by `{}` at git commit {}, {}: the sides' findings are the \
-                     comparison's; the layout is that commit's\n",
+                    "\n> Rendered again from this run's .json by `{}` at git commit `{}`, {}: the sides' findings are \
+                     the comparison's; the layout is that commit's.\n\n",
                     r.command, r.git_commit, r.date
                 )
             })
