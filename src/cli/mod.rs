@@ -240,7 +240,8 @@ pub struct LearnArgs {
     /// reaching / 3 imitation poses).
     #[arg(long)]
     pub quick: bool,
-    /// Cache directory for datasets and networks (default: $C2F_CACHE or ./cache).
+    /// Cache directory for datasets and networks (default: $C2F_CACHE when set and not empty, else
+    /// `cache/` in the checkout this binary was built from, wherever it is run).
     #[arg(long)]
     pub cache: Option<PathBuf>,
 }
