@@ -418,9 +418,7 @@ fn run_one(run: &EpisodeRun, obs: &mut dyn EpisodeObserver, env: &mut TaskEnv, c
     let tp = xyz_yaw(&truth);
     let ts = &cfg.task_space;
     let start = crate::bench::approach::test_start(ts, &demo.bottleneck_in_robot);
-    let node = crate::seeds::realism(seed, setup.task.name());
-    cfg.realism.begin(&mut env.world, cam, node.child("episode").child(p));
-    cam.set_view_error(cfg.realism.camera_error(&mut node.child("camera").rng()));
+    cfg.realism.begin_episode(&mut env.world, cam, seed, setup.task.name(), p);
     env.reset(object, &start, demo.initial_gripper())?;
     env.world.settle();
     obs.begin(&mut env.world)?;

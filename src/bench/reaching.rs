@@ -342,9 +342,7 @@ struct Job<'a> {
 
 fn run_episode(cfg: &Config, job: &Job, mc_samples: usize, world: &mut World, cam: &mut Camera) -> Result<Episode> {
     let Job { setup, b_obj, trained, pose, .. } = *job;
-    let node = crate::seeds::realism(job.seed, &setup.name());
-    cfg.realism.begin(world, cam, node.child("episode").child(job.index));
-    cam.set_view_error(cfg.realism.camera_error(&mut node.child("camera").rng()));
+    cfg.realism.begin_episode(world, cam, job.seed, &setup.name(), job.index);
     world.reset();
     reach::set_object_pose(world, pose[0], pose[1], pose[2])?;
     let truth = reach::object_pose(world)? * b_obj;

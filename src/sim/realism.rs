@@ -88,6 +88,21 @@ impl RealismConfig {
         camera.set_noise(self.image_noise(node.child("pixels").rng()));
     }
 
+    /// Sets `world` and `camera` up for test episode `pose` of `scene` under training seed `seed`:
+    /// the pose's actuation error and image noise (every method alike) and the seed's camera error.
+    pub fn begin_episode(
+        &self,
+        world: &mut crate::sim::World,
+        camera: &mut crate::sim::Camera,
+        seed: u64,
+        scene: &str,
+        pose: usize,
+    ) {
+        let node = crate::seeds::realism(seed, scene);
+        self.begin(world, camera, node.child("episode").child(pose));
+        camera.set_view_error(self.camera_error(&mut node.child("camera").rng()));
+    }
+
     /// Whether every setting is off (a perfect robot).
     pub fn is_off(&self) -> bool {
         *self == RealismConfig::default()
