@@ -10,6 +10,8 @@
 //! - [`estimate`]: bottleneck estimators (pure math, no MuJoCo).
 //! - [`bench`]: the experiment engine (units, seeds, shards) and the runs behind Tables I and II.
 //! - [`report`]: the result files (one writer for both tables), the paper's numbers, the figure.
+//! - [`envs`]: the tasks and reaching objects as step-able environments (the Python package's
+//!   Gymnasium environments wrap them).
 //! - [`config`]: typed configuration with defaults, read from YAML.
 //! - [`cache`]: the one verified, locked cache of work units.
 //! - [`files`]: atomic writes of everything the harness produces; [`hash`]: keys and sub-seeds;
@@ -20,6 +22,7 @@ pub mod bench;
 pub mod cache;
 pub mod cli;
 pub mod config;
+pub mod envs;
 pub mod error;
 pub mod estimate;
 pub mod files;

@@ -7,9 +7,9 @@
 
 use rand_chacha::ChaCha8Rng;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::estimate::registry::Context;
-use crate::estimate::{Estimator, Pose2, Prediction, Sigma3, Uncertainty};
+use crate::estimate::{Estimator, Pose2, Prediction, Sigma3, Uncertainty, View};
 use crate::learn::net::{heights_to_tensor, images_to_tensor};
 use crate::learn::train::{Trained, ValErrors};
 use crate::learn::uncertainty::dropout_sigma;
@@ -159,7 +159,32 @@ pub fn approach(
             timed_out = false;
             break;
         }
-        if estimator.needs_prediction() || est.is_none() {
+        if estimator.sees_images() {
+            cam.render_into(&mut world.data, &mut img)?;
+            let prediction = if estimator.needs_prediction() {
+                let need = estimator.needs_sigma();
+                let (local, sigma) = predictor.local_with_sigma(&img, tcp.translation.z, need, rng)?;
+                predictions += 1;
+                let pose = to_robot(&tcp, &local, h);
+                let p = match sigma {
+                    Some(s) => Prediction::with_sigma(pose, sigma_to_robot(&tcp, &s)),
+                    None => Prediction::new(pose),
+                };
+                Some(p.at_height(tcp.translation.z - h))
+            } else {
+                None
+            };
+            let t = tcp.translation.vector;
+            let (size, _) = cam.size();
+            let view = View {
+                image: &img,
+                size,
+                channels: cam.channels().count(),
+                tcp: [t.x, t.y, t.z, yaw_of(&tcp.rotation)],
+                prediction,
+            };
+            est = Some(estimator.update_view(&view).map_err(|e| Error::Invalid(e.to_string()))?);
+        } else if estimator.needs_prediction() || est.is_none() {
             let need = estimator.needs_sigma();
             let p = if estimator.needs_prediction() {
                 cam.render_into(&mut world.data, &mut img)?;

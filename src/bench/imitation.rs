@@ -104,6 +104,28 @@ impl ImMethod {
         }
     }
 
+    /// The row named `s`: a slug of [`ImMethod::slug`] ("vs", "filtering-corr", "oracle", any
+    /// method's slug with or without "-corr") or a display name ("Visual Servoing + Correction").
+    pub fn from_name(s: &str) -> Result<ImMethod> {
+        let t = s.trim();
+        let (base, corrected) = match t.strip_suffix("-corr").or_else(|| t.strip_suffix(" + Correction")) {
+            Some(b) => (b, true),
+            None => (t, false),
+        };
+        let base = match base {
+            "vs" => Ok(Method::VisualServoing),
+            "filtering" | "Filtering" => Ok(Method::FilteringPrior),
+            b => Method::from_name(b),
+        };
+        match base {
+            Ok(base) => Ok(ImMethod { base, corrected }),
+            Err(e) => Err(Error::Invalid(format!(
+                "--methods: {s:?} is not a row of Table II ({e}); rows are vs, vs-corr, filtering, filtering-corr, \
+                 oracle, or any method's slug with or without -corr"
+            ))),
+        }
+    }
+
     fn estimator(self, ctx: &Context, truth: Pose2) -> Box<dyn Estimator + Send> {
         let mut e = self.base.build_with(ctx);
         e.set_truth(truth);

@@ -80,6 +80,8 @@ pub const KEYLESS: &[&str] = &[
     "src/paths.rs",
     "src/validate.rs",
     "src/config.rs",
+    // The step-able environments of the Python package: they run no cached unit.
+    "src/envs.rs",
     "src/par.rs",
     "src/cli/",
     "src/report/",
@@ -236,7 +238,7 @@ pub fn episode_unit(
     let runner = format!("src/bench/{bench}.rs");
     let own: Vec<String> =
         [setup.code(), vec![runner], estimator.code.iter().map(|s| s.to_string()).collect()].concat();
-    let inputs = serde_json::json!({
+    let mut inputs = serde_json::json!({
         "bench": bench,
         "scene": setup.name(),
         "fingerprint": setup.fingerprint(),
@@ -255,6 +257,10 @@ pub fn episode_unit(
         "what": what,
         "code": code.fingerprint(&patterns(&[SIM_CODE, LEARN_CODE, EVAL_CODE], own)),
     });
+    // A user method's own code and state (the registry's lines key their files in `code`).
+    if let Some(fp) = estimator.fingerprint {
+        inputs["estimator"]["user"] = serde_json::Value::from(fp);
+    }
     Unit::new("episodes", &setup.name(), &format!("{method}-s{seed}-p{pose:03}"), inputs)
 }
 

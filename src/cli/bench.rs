@@ -376,6 +376,11 @@ pub struct ImitationArgs {
     /// key moments) per episode here, as TASK/METHOD-sSEED-pPOSE.{gif,png}, with an index.md.
     #[arg(long)]
     pub record: Option<PathBuf>,
+    /// Comma-separated rows (default: the paper's five, then two per method of our own): vs,
+    /// vs-corr, filtering, filtering-corr, oracle, or any method's slug, with `-corr` for its row
+    /// with g's correction (e.g. `filtering-height-corr`).
+    #[arg(long, value_delimiter = ',')]
+    pub methods: Option<Vec<String>>,
     /// Directory of the demo files (default: assets/demos).
     #[arg(long)]
     pub demos: Option<PathBuf>,
@@ -407,7 +412,16 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
         poses,
         seed: a.common.seed,
         seeds,
-        methods: vec![],
+        methods: match &a.methods {
+            Some(m) => {
+                let rows = m.iter().map(|n| imitation::ImMethod::from_name(n)).collect::<crate::Result<Vec<_>>>()?;
+                if let Some(d) = rows.iter().enumerate().find(|(i, r)| rows[..*i].contains(r)).map(|(_, r)| r) {
+                    anyhow::bail!("--methods lists {} ({}) twice; give each row once", d.name(), d.slug());
+                }
+                rows
+            }
+            None => vec![],
+        },
         demos: a.demos.clone().unwrap_or_else(super::tasks::default_demo_dir),
         record: a.record.clone(),
         shard: a.shard,

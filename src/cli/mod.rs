@@ -382,22 +382,39 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
 
 /// Entry point of the binary.
 pub fn main() -> ExitCode {
+    if run_args(None) == 0 {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    }
+}
+
+/// Runs a command line (`args` without the program name; `None`: the process's own) and
+/// returns the exit status, after printing any error: the binary's `main`, and `python -m c2f`.
+pub fn run_args(args: Option<Vec<String>>) -> i32 {
+    use clap::FromArgMatches;
+    let parsed = match args {
+        None => parse(),
+        Some(a) => command()
+            .try_get_matches_from(std::iter::once("c2f".to_string()).chain(a))
+            .and_then(|m| Cli::from_arg_matches(&m)),
+    };
     // Bad arguments exit with 1 like every other bad input (clap would use 2); help and version 0.
-    let cli = match parse() {
+    let cli = match parsed {
         Ok(c) => c,
         Err(e) => {
             let _ = e.print();
-            return if e.use_stderr() { ExitCode::FAILURE } else { ExitCode::SUCCESS };
+            return i32::from(e.use_stderr());
         }
     };
     match run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+        Ok(()) => 0,
         Err(e) => {
             eprintln!("error: {e}");
             for cause in e.chain().skip(1) {
                 eprintln!("  caused by: {cause}");
             }
-            ExitCode::FAILURE
+            1
         }
     }
 }

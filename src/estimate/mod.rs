@@ -51,6 +51,17 @@ pub enum EstimateError {
     /// A method name that is none of the registered ones.
     #[error("unknown estimation method {0:?} (expected one of: {names})", names = Method::all().iter().map(|m| m.name()).collect::<Vec<_>>().join(", "))]
     UnknownMethod(String),
+    /// A user method that cannot be registered (its slug or name).
+    #[error("{0}")]
+    BadMethod(String),
+    /// A user's estimator failed or returned something that is not an estimate.
+    #[error("estimator {method:?} failed: {message}")]
+    User {
+        /// Its display name.
+        method: String,
+        /// What went wrong (the user's exception, or what was wrong with the value).
+        message: String,
+    },
 }
 
 /// Where the σ of each prediction comes from (paper §III-D, "Estimating Uncertainty").
@@ -100,6 +111,22 @@ impl fmt::Display for Uncertainty {
     }
 }
 
+/// What an estimator that sees the images gets per control step ([`Estimator::sees_images`]).
+#[derive(Debug, Clone, Copy)]
+pub struct View<'a> {
+    /// The wrist image, row-major, `size × size × channels` bytes (RGB, or RGB-D).
+    pub image: &'a [u8],
+    /// Its side, pixels.
+    pub size: usize,
+    /// Bytes per pixel.
+    pub channels: usize,
+    /// The tcp pose as the robot believes it (robot frame): x, y, z (m), yaw (rad).
+    pub tcp: [f64; 4],
+    /// f's prediction for this image in the robot frame, when the estimator asks for it
+    /// ([`Estimator::needs_prediction`]).
+    pub prediction: Option<Prediction>,
+}
+
 /// A sequential bottleneck estimator: fed one [`Prediction`] per image during the approach.
 pub trait Estimator {
     /// The method's name, exactly as in the paper's Table I (e.g. "Filtering (Prior)").
@@ -126,6 +153,23 @@ pub trait Estimator {
     /// fused σ̄; Best Image: the selected image's σ). Default `None`.
     fn sigma(&self) -> Option<Sigma3> {
         None
+    }
+    /// Whether it reads the images themselves ([`Estimator::update_view`]) rather than f's
+    /// predictions alone: a user's method that brings its own network. Default false.
+    fn sees_images(&self) -> bool {
+        false
+    }
+    /// Feed one control step's image and tcp pose (and f's prediction, when asked for); returns
+    /// the current estimate. Called instead of [`Estimator::update`] when
+    /// [`Estimator::sees_images`]; by default it feeds the prediction to `update`.
+    fn update_view(&mut self, view: &View<'_>) -> Result<Pose2, EstimateError> {
+        match &view.prediction {
+            Some(p) => Ok(self.update(p)),
+            None => Err(EstimateError::User {
+                method: self.name().to_string(),
+                message: "update_view needs f's prediction".into(),
+            }),
+        }
     }
 }
 
@@ -161,7 +205,7 @@ impl Method {
 
     /// Every registered method, in table order.
     pub fn all() -> Vec<Method> {
-        (0..registry::REGISTRY.len() as u16).map(Method).collect()
+        (0..(registry::REGISTRY.len() + registry::user().len()) as u16).map(Method).collect()
     }
 
     /// The paper's eleven methods of Table I, in its order.
@@ -171,7 +215,16 @@ impl Method {
 
     /// Its registry entry.
     pub fn spec(self) -> &'static registry::MethodSpec {
-        &registry::REGISTRY[self.0 as usize]
+        let i = self.0 as usize;
+        match registry::REGISTRY.get(i) {
+            Some(s) => s,
+            None => registry::user()[i - registry::REGISTRY.len()],
+        }
+    }
+
+    /// A user method registered with [`registry::register`].
+    pub fn register(m: registry::UserMethod) -> Result<Method, EstimateError> {
+        registry::register(m).map(|i| Method(i as u16)).map_err(EstimateError::BadMethod)
     }
 
     /// The display name (the paper's, for its rows).
@@ -197,7 +250,13 @@ impl Method {
                     || normalise(m.spec().slug) == key
                     || normalise(m.name()).replace(' ', "") == squashed
             })
-            .ok_or_else(|| EstimateError::UnknownMethod(s.to_string()))
+            .ok_or_else(|| match s.strip_prefix("py:") {
+                Some(_) => EstimateError::BadMethod(format!(
+                    "{s}: a Python estimator runs from the Python package (see README, \"From Python\"): python -m c2f \
+                     bench … --methods {s}"
+                )),
+                None => EstimateError::UnknownMethod(s.to_string()),
+            })
     }
 
     /// The uncertainty source the method uses, if any.
@@ -208,7 +267,7 @@ impl Method {
     /// A fresh estimator for this method from f's validation errors. The Oracle starts without
     /// a truth: call [`Estimator::set_truth`] each episode.
     pub fn build_with(self, ctx: &registry::Context) -> Box<dyn Estimator + Send> {
-        (self.spec().build)(ctx)
+        self.spec().make(ctx)
     }
 
     /// [`Method::build_with`] from the Prior σ alone (`prior_sigma`: f's validation error per

@@ -26,8 +26,16 @@ impl Context {
     }
 }
 
+/// How a method builds a fresh estimator: a plain function (the registry's own lines) or a
+/// closure over a user's object ([`register`]).
+pub enum Builder {
+    /// A registry line's constructor.
+    Fn(fn(&Context) -> Box<dyn Estimator + Send>),
+    /// A user's constructor (e.g. a Python estimator's factory).
+    Dyn(Box<dyn Fn(&Context) -> Box<dyn Estimator + Send> + Send + Sync>),
+}
+
 /// One method: identity, needs, code and constructor.
-#[derive(Clone, Copy)]
 pub struct MethodSpec {
     /// Identifier on the command line, in files, cache keys and random streams.
     pub slug: &'static str,
@@ -41,7 +49,20 @@ pub struct MethodSpec {
     /// The files whose code shapes it (its cache key holds their sha256).
     pub code: &'static [&'static str],
     /// A fresh estimator.
-    pub build: fn(&Context) -> Box<dyn Estimator + Send>,
+    pub build: Builder,
+    /// A user method's own code and state, as a fingerprint (in its episodes' cache key in place
+    /// of `code`); `None` for the registry's lines.
+    pub fingerprint: Option<&'static str>,
+}
+
+impl MethodSpec {
+    /// A fresh estimator from f's validation errors.
+    pub fn make(&self, ctx: &Context) -> Box<dyn Estimator + Send> {
+        match &self.build {
+            Builder::Fn(f) => f(ctx),
+            Builder::Dyn(f) => f(ctx),
+        }
+    }
 }
 
 /// Shorthand for one registry line.
@@ -53,7 +74,81 @@ const fn m(
     code: &'static [&'static str],
     build: fn(&Context) -> Box<dyn Estimator + Send>,
 ) -> MethodSpec {
-    MethodSpec { slug, name, sigma, paper, code, build }
+    MethodSpec { slug, name, sigma, paper, code, build: Builder::Fn(build), fingerprint: None }
+}
+
+/// A method a user brings at run time (e.g. a Python estimator): its identity, the σ it needs
+/// per image, a fingerprint of its code and state (its episodes' cache key), and a constructor.
+pub struct UserMethod {
+    /// Identifier: lower-case letters, digits and `-`, not a registry line's.
+    pub slug: String,
+    /// Display name (its table row), not a registry line's.
+    pub name: String,
+    /// The σ it reads per image, as for the registry's lines.
+    pub sigma: Option<Uncertainty>,
+    /// A fingerprint of its code and state: a change reruns its episodes, and only its.
+    pub fingerprint: String,
+    /// A fresh estimator (called once per episode, from any thread).
+    pub build: Box<dyn Fn(&Context) -> Box<dyn Estimator + Send> + Send + Sync>,
+}
+
+/// Methods registered at run time, after [`REGISTRY`]'s (each leaked once: a process registers
+/// a handful).
+static USER: std::sync::RwLock<Vec<&'static MethodSpec>> = std::sync::RwLock::new(Vec::new());
+
+/// The registered user methods, in registration order.
+pub fn user() -> Vec<&'static MethodSpec> {
+    USER.read().unwrap_or_else(|e| e.into_inner()).clone()
+}
+
+/// Registers a user method and returns its index among all methods (after [`REGISTRY`]'s).
+/// Registering a slug again replaces that method (same index), so a notebook can redefine its
+/// estimator; a slug or name that is a registry line's, or a name another user method has, is
+/// refused.
+pub fn register(m: UserMethod) -> Result<usize, String> {
+    let slug_ok = !m.slug.is_empty()
+        && m.slug.len() <= 64
+        && m.slug.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-');
+    if !slug_ok {
+        return Err(format!(
+            "method slug {:?} must be 1 to 64 lower-case letters, digits or '-' (e.g. \"py-my-estimator\")",
+            m.slug
+        ));
+    }
+    if m.name.trim().is_empty() || m.name.len() > 80 || m.name.contains(['\n', ',', '|']) {
+        return Err(format!("method name {:?} must be 1 to 80 characters without ',', '|' or a newline", m.name));
+    }
+    if let Some(r) = REGISTRY.iter().find(|r| r.slug == m.slug || r.name.eq_ignore_ascii_case(&m.name)) {
+        return Err(format!(
+            "method {:?} ({}) clashes with the built-in method {:?} ({}): give it another name",
+            m.name, m.slug, r.name, r.slug
+        ));
+    }
+    let mut user = USER.write().unwrap_or_else(|e| e.into_inner());
+    if let Some(o) = user.iter().find(|o| o.slug != m.slug && o.name.eq_ignore_ascii_case(&m.name)) {
+        return Err(format!("method name {:?} is already used by the user method {}", m.name, o.slug));
+    }
+    let leak = |s: String| -> &'static str { Box::leak(s.into_boxed_str()) };
+    let spec: &'static MethodSpec = Box::leak(Box::new(MethodSpec {
+        slug: leak(m.slug),
+        name: leak(m.name),
+        sigma: m.sigma,
+        paper: false,
+        code: &[],
+        build: Builder::Dyn(m.build),
+        fingerprint: Some(leak(m.fingerprint)),
+    }));
+    let at = match user.iter().position(|o| o.slug == spec.slug) {
+        Some(i) => {
+            user[i] = spec;
+            i
+        }
+        None => {
+            user.push(spec);
+            user.len() - 1
+        }
+    };
+    Ok(REGISTRY.len() + at)
 }
 
 use Uncertainty::{Dropout as D, Predicted as P, Prior as Pr};
@@ -98,7 +193,7 @@ mod tests {
                 assert_ne!(a.slug, b.slug);
                 assert_ne!(a.name, b.name);
             }
-            let e = (a.build)(&ctx);
+            let e = a.make(&ctx);
             assert_eq!(e.name(), a.name, "{}", a.slug);
             assert_eq!(e.needs_sigma(), a.sigma, "{}", a.slug);
             assert!(!a.code.is_empty() && a.code.iter().all(|p| p.starts_with("src/estimate/")), "{}", a.slug);

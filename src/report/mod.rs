@@ -12,7 +12,7 @@ pub mod equivalence;
 pub mod figure;
 pub mod imitation;
 pub mod paper;
-mod provenance;
+pub mod provenance;
 pub mod reaching;
 pub mod readings;
 mod rerender;

@@ -110,6 +110,9 @@ pub fn utc_now() -> String {
 
 /// This process's command line, as `c2f ARGS…` (whatever the binary's path).
 pub fn command_line() -> String {
+    if let Some(c) = COMMAND.read().unwrap_or_else(|e| e.into_inner()).clone() {
+        return c;
+    }
     let args: Vec<String> = std::env::args().skip(1).collect();
     if args.is_empty() {
         "c2f".into()
@@ -238,4 +241,13 @@ impl Provenance {
         }
         s
     }
+}
+
+/// The command line headers name when the harness runs inside another program (the Python
+/// package's `python -m c2f …`), instead of the process's own arguments.
+static COMMAND: std::sync::RwLock<Option<String>> = std::sync::RwLock::new(None);
+
+/// Names the command line of the runs that follow (see [`COMMAND`]).
+pub fn set_command(command: &str) {
+    *COMMAND.write().unwrap_or_else(|e| e.into_inner()) = Some(command.to_string());
 }
