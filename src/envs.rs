@@ -36,7 +36,7 @@ pub struct EnvOptions {
     pub demos: PathBuf,
     /// A user's own reaching object (MJCF), instead of a named scene.
     pub object_file: Option<PathBuf>,
-    /// Where the wrapper scene of a user's object is written.
+    /// Where the wrapper scene of a user's object is written (default: the cache's `objects/`).
     pub wrappers: PathBuf,
     /// Size of the third-person view (width, height).
     pub scene_size: (usize, usize),
@@ -55,7 +55,7 @@ impl Default for EnvOptions {
             bottleneck_seed: 0,
             demos: crate::paths::data("assets/demos"),
             object_file: None,
-            wrappers: crate::paths::data("cache/objects"),
+            wrappers: crate::cache::default_dir().join("objects"),
             scene_size: (320, 240),
             success_mm: 10.0,
             success_deg: 5.0,

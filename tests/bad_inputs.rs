@@ -260,6 +260,8 @@ fn bench_inputs_fail_before_any_work() {
         (vec!["bench", "reaching", "--objects", "mug", "--quick", "--seeds", "1000000"], "--seeds"),
         (vec!["bench", "ablation", "--objects", "mug", "--poses", "99999999"], "--poses"),
         (vec!["oracle", "--poses", "18446744073709551615"], "--poses"),
+        // In range (≤ 100000), but no machine holds the dataset: refused by the workload check.
+        (vec!["bench", "reaching", "--objects", "mug", "--trajectories", "100000"], "--trajectories"),
     ] {
         let mut a = args.clone();
         a.extend(["--out", out, "--cache", cache]);

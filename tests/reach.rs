@@ -458,10 +458,15 @@ fn render_object_writes_the_three_views() {
         .arg(&file)
         .arg("--out")
         .arg(&out)
+        .arg("--cache")
+        .arg(dir.path().join("my-cache"))
         .env("C2F_CACHE", dir.path().join("cache"))
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The wrapper scene goes to --cache's objects/, not $C2F_CACHE's.
+    assert!(std::fs::read_dir(dir.path().join("my-cache/objects")).unwrap().next().is_some());
+    assert!(!dir.path().join("cache/objects").exists());
     for f in ["wrist_start.png", "wrist_bottleneck.png", "scene.png"] {
         let img = image::open(out.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
         assert!(img.width() >= 64, "{f}");

@@ -311,3 +311,16 @@ fn render_shows_a_task_scene() {
         assert!(var.sqrt() > 5.0, "{f} looks blank");
     }
 }
+
+#[test]
+fn every_scene_reaches_the_start_poses_its_runs_use() {
+    // The benches' preflight (`sim::check::start_poses_reachable`) must pass every default scene.
+    let cfg = c2f::config::Config::default();
+    for name in c2f::envs::names().unwrap() {
+        let setup = c2f::envs::setup(&name, &cfg, 0, &c2f::paths::data("assets/demos")).unwrap();
+        let mut scene = setup.new_scene(&cfg.world()).unwrap();
+        let yaw = c2f::sim::pose::yaw_of(&setup.bottleneck().rotation);
+        c2f::sim::check::start_poses_reachable(scene.world(), yaw, cfg.collect.d_start_yaw_deg.to_radians())
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
+    }
+}

@@ -117,3 +117,19 @@ print("ok", mujoco.__version__)
 """
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.returncode == 0 and "ok" in r.stdout, r.stderr
+
+
+def test_an_environment_of_your_own_object(tmp_path):
+    f = tmp_path / "crate.xml"
+    f.write_text(
+        '<mujoco><worldbody><body name="object" mocap="true" pos="0.6 0 0">'
+        '<geom type="box" size="0.05 0.03 0.04" pos="0 0 0.04" rgba="0.8 0.4 0.1 1" contype="2" conaffinity="3"/>'
+        "</body></worldbody></mujoco>"
+    )
+    env = c2f.envs.C2FEnv(object_file=str(f), action_space="bottleneck")
+    assert env.name == "crate"
+    check_env(env)
+    _, info = env.reset(seed=0)
+    b = info["bottleneck"]
+    *_, info = env.step(np.array([b[0], b[1], b[3]]))
+    assert info["is_success"], info

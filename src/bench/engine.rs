@@ -101,6 +101,17 @@ pub fn run<B: Bench>(
     hooks: &Hooks,
 ) -> Result<Option<Ran<B::Info, B::Record>>> {
     let code = Code::built();
+    let work = crate::bench::plan::Workload::estimate(
+        cfg,
+        bench.scenes(),
+        seeds.len(),
+        bench.roles().len(),
+        bench.poses(),
+        bench.methods().len(),
+    );
+    if let Some(line) = work.check(crate::bench::plan::available_memory())? {
+        (hooks.stage)(&line);
+    }
     let (mut t_collect, mut t_train, mut t_eval) = (0.0, 0.0, 0.0);
     // Training first: every (scene, seed, network), dealt to the shards by its dataset's size.
     let mut training = Vec::new();

@@ -270,6 +270,8 @@ fn prepare(cfg: &Config, opts: &ImitationOptions) -> Result<Vec<(TaskSetup, Draw
         let demo_path = opts.demos.join(format!("{name}.yaml"));
         let demo = Demo::load(&demo_path, Some(name), &cfg.world())?;
         let mut env = TaskEnv::new(task, &cfg.world())?;
+        let yaw = crate::sim::pose::yaw_of(&demo.bottleneck_in_robot.rotation);
+        crate::sim::check::start_poses_reachable(&mut env.world, yaw, cfg.collect.d_start_yaw_deg.to_radians())?;
         check_demo(&mut env, &demo)?;
         checked.push((TaskSetup::new(task, demo, &demo_path), env));
     }

@@ -184,3 +184,112 @@ mod tests {
         assert!(balance(&costs, 1).iter().all(|&s| s == 0));
     }
 }
+
+/// What a run will build, estimated before any work: its networks, its episodes, and the memory
+/// its largest dataset needs while a network trains on it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Workload {
+    /// Networks to train (scenes × training seeds × roles), cached or not.
+    pub networks: usize,
+    /// Episodes to run (scenes × training seeds × poses × methods), cached or not.
+    pub episodes: usize,
+    /// Trajectories of the largest dataset.
+    pub trajectories: usize,
+    /// Estimated peak memory of the largest dataset, bytes: its images twice over (collection holds
+    /// the trajectories and their concatenation), at the most samples a trajectory can store.
+    pub peak_bytes: f64,
+}
+
+/// A run is "large" (its workload is printed before it starts) from these sizes on.
+const LARGE_NETWORKS: usize = 100;
+const LARGE_EPISODES: usize = 20_000;
+const LARGE_BYTES: f64 = 2e9;
+
+impl Workload {
+    /// The workload of `scenes` scenes × `seeds` training seeds × `roles` networks each, with
+    /// `poses` × `methods` episodes per (scene, seed), under `cfg`.
+    pub fn estimate(
+        cfg: &crate::config::Config,
+        scenes: usize,
+        seeds: usize,
+        roles: usize,
+        poses: usize,
+        methods: usize,
+    ) -> Workload {
+        let c = &cfg.collect;
+        // D stores one image per control step while the tcp descends from the start height at the
+        // linear speed; each of E's moves is shorter than that descent (an upper bound for both).
+        let per_d = (cfg.task_space.start_height * cfg.sim.control_hz / cfg.motion.linear_speed).ceil().max(1.0);
+        let per_e = per_d * c.e_moves.max(1) as f64;
+        let (d, e) = (c.trajectories_d as f64 * per_d, c.trajectories_e as f64 * per_e);
+        let (trajectories, samples) = if d >= e { (c.trajectories_d, d) } else { (c.trajectories_e, e) };
+        let side = cfg.camera.wrist_size as f64;
+        let image = side * side * cfg.train.net.input.count() as f64;
+        // Training reads batches; collection holds the trajectories and their concatenation.
+        let peak_bytes = samples * (2.0 * image + 72.0);
+        let networks = scenes.saturating_mul(seeds).saturating_mul(roles);
+        let episodes = scenes.saturating_mul(seeds).saturating_mul(poses).saturating_mul(methods);
+        Workload { networks, episodes, trajectories, peak_bytes }
+    }
+
+    /// Checks the workload against the memory this machine has (`available` bytes, when known):
+    /// an error naming the setting to lower when the largest dataset cannot be trained on here;
+    /// otherwise the line to print first when the run is large, or `None`.
+    pub fn check(&self, available: Option<f64>) -> Result<Option<String>> {
+        let gb = |b: f64| b / 1e9;
+        if let Some(avail) = available {
+            if self.peak_bytes > avail {
+                return Err(Error::Invalid(format!(
+                    "this run would hold a dataset of {} trajectories, up to {:.1} GB while it is collected, \
+                     but this machine has {:.1} GB available: lower --trajectories (collect.trajectories_d / \
+                     trajectories_e) to at most {}",
+                    self.trajectories,
+                    gb(self.peak_bytes),
+                    gb(avail),
+                    ((self.trajectories as f64) * avail / self.peak_bytes).floor().max(1.0) as u64
+                )));
+            }
+        }
+        let large =
+            self.networks >= LARGE_NETWORKS || self.episodes >= LARGE_EPISODES || self.peak_bytes >= LARGE_BYTES;
+        Ok(large.then(|| {
+            format!(
+                "a large run: {} networks to train, {} episodes, datasets of {} trajectories (up to {:.1} GB each while \
+                 collected); cached units are reused",
+                self.networks,
+                self.episodes,
+                self.trajectories,
+                gb(self.peak_bytes)
+            )
+        }))
+    }
+}
+
+/// This machine's available memory (Linux `MemAvailable`), bytes; `None` where unknown.
+pub fn available_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+#[cfg(test)]
+mod workload_tests {
+    use super::*;
+
+    #[test]
+    fn a_dataset_larger_than_memory_is_refused_naming_the_setting() {
+        let mut cfg = crate::config::Config::default();
+        let w = Workload::estimate(&cfg, 7, 1, 1, 5, 12);
+        assert_eq!((w.networks, w.episodes), (7, 420));
+        assert!(w.peak_bytes > 1e8 && w.peak_bytes < 2e9, "{}", w.peak_bytes);
+        assert_eq!(w.check(Some(64e9)).unwrap(), None);
+        cfg.collect.trajectories_d = 100_000;
+        let big = Workload::estimate(&cfg, 7, 1, 1, 5, 12);
+        let e = big.check(Some(24e9)).unwrap_err().to_string();
+        assert!(e.contains("--trajectories") && e.contains("100000 trajectories"), "{e}");
+        assert!(big.check(None).unwrap().unwrap().contains("a large run"));
+        let many = Workload::estimate(&crate::config::Config::default(), 8, 100, 2, 10_000, 7);
+        assert!(many.check(Some(64e9)).unwrap().unwrap().contains("1600 networks"));
+    }
+}

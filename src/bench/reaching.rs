@@ -184,6 +184,8 @@ fn prepare(cfg: &Config, opts: &ReachingOptions, cache: &Cache) -> Result<Vec<Pr
         let mut w = obj.load(&cfg.world())?;
         reach::check_size(&name, &reach::extent(&w)?, &cfg.task_space)?;
         let setup = ReachSetup::new(obj, &cfg.world(), crate::seeds::bottleneck(opts.seed, &name))?;
+        let yaw = crate::sim::pose::yaw_of(&setup.bottleneck().rotation);
+        crate::sim::check::start_poses_reachable(&mut w, yaw, cfg.collect.d_start_yaw_deg.to_radians())?;
         let b_obj = reach::object_pose(&w)?.inverse() * setup.bottleneck();
         let margin = reach::footprint(&w).map(|f| f.radius()).unwrap_or(0.0);
         let drawn = test_poses(&mut w, &cfg.task_space, &name, opts.poses, opts.seed, opts.pose_range, margin, &b_obj)?;

@@ -42,6 +42,10 @@ pub enum Command {
         /// height and at its artificial bottleneck, and a third-person view, before any run.
         #[arg(long, value_name = "FILE.xml", conflicts_with = "scene")]
         object: Option<PathBuf>,
+        /// Cache directory whose `objects/` holds the object's generated wrapper scene (default:
+        /// `$C2F_CACHE`, else the build checkout's `cache/`), as for `bench reaching --object`.
+        #[arg(long, requires = "object")]
+        cache: Option<PathBuf>,
     },
     /// Check reachability of the task space, IK + servo accuracy, and straight-line tracking.
     CheckRobot {
@@ -312,7 +316,11 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             }
             Ok(())
         }
-        Command::Render { out, object: Some(file), .. } => robot::render_object(&cfg, &file, &out),
+        Command::Render { out, object: Some(file), cache, .. } => {
+            let cache = cache.unwrap_or_else(crate::cache::default_dir);
+            crate::cache::ensure_writable(&cache)?;
+            robot::render_object(&cfg, &file, &out, &cache.join("objects"))
+        }
         Command::Render { out, scene, .. } if crate::tasks::find(&scene).is_ok() => {
             tasks::render_task(&cfg, &scene, &out)
         }

@@ -28,11 +28,12 @@ pub fn render(cfg: &Config, scene: &str, out: &Path) -> anyhow::Result<()> {
 /// `render --object FILE.xml`: what the robot will see of a user's object, before any run: the
 /// wrist view from the start of an approach (above the task-space centre) and at the object's
 /// artificial bottleneck (seed 0), and a third-person view; the object's size is checked too.
-pub fn render_object(cfg: &Config, file: &Path, out: &Path) -> anyhow::Result<()> {
+/// (`wrappers`: where the generated wrapper scene goes, `<cache>/objects`.)
+pub fn render_object(cfg: &Config, file: &Path, out: &Path, wrappers: &Path) -> anyhow::Result<()> {
     use crate::tasks::reach::{self, ReachObject};
     use crate::tasks::setup::{ReachSetup, Setup};
     crate::files::ensure_writable_dir(out, "--out")?;
-    let obj = ReachObject::from_object_file(file, &crate::cache::default_dir().join("objects"))?;
+    let obj = ReachObject::from_object_file(file, wrappers)?;
     let name = obj.name().to_string();
     let mut world = obj.load(&cfg.world())?;
     let ext = reach::extent(&world)?;

@@ -179,3 +179,37 @@ pub fn line_tracking(world: &mut World, a: &Pose, b: &Pose) -> LineReport {
     let measured_speed = (track[hi - 1] - track[lo]).norm() / ((hi - 1 - lo) as f64 * dt);
     LineReport { max_deviation, overshoot, commanded_speed: v, measured_speed, max_speed_err }
 }
+
+/// Preflight of a run: the arm must reach every start pose data collection and the test can
+/// use: the task space's corners and centre at the start height, at the training bottleneck's
+/// yaw `yaw` and ± `yaw_range` (D's start yaws). An unreachable one is an error naming the
+/// `task_space` settings, before any work.
+pub fn start_poses_reachable(world: &mut World, yaw: f64, yaw_range: f64) -> crate::Result<()> {
+    let ts = world.settings().task_space.clone();
+    let h = ts.size / 2.0;
+    let home = Joints::from(HOME);
+    for (dx, dy) in [(0.0, 0.0), (-h, -h), (-h, h), (h, -h), (h, h)] {
+        for a in [yaw, yaw - yaw_range, yaw + yaw_range] {
+            let p = vertical(ts.center_x + dx, ts.center_y + dy, ts.start_height, a);
+            let out = world.solve_ik(&home, &p);
+            if !out.converged || out.at_limit {
+                return Err(crate::Error::Invalid(format!(
+                    "the arm cannot reach the start pose ({:.3}, {:.3}, {:.3}) m at yaw {:.0}° (IK error {:.1} mm{}): \
+                     the task space (task_space.center_x {}, center_y {}, size {}, start_height {}) must lie within \
+                     the arm's reach; `c2f check-robot --config …` checks it",
+                    p.translation.x,
+                    p.translation.y,
+                    p.translation.z,
+                    a.to_degrees(),
+                    out.pos_err * 1e3,
+                    if out.at_limit { ", on a joint limit" } else { "" },
+                    ts.center_x,
+                    ts.center_y,
+                    ts.size,
+                    ts.start_height
+                )));
+            }
+        }
+    }
+    Ok(())
+}
