@@ -138,6 +138,15 @@ impl std::fmt::Debug for Cache {
     }
 }
 
+/// Threads of this process waiting for another process's lock on a unit.
+static WAITING: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// Whether a thread of this process is waiting for another process's unit (which it holds only
+/// while it lives, so the wait is progress elsewhere, not a stall).
+pub fn waiting() -> bool {
+    WAITING.load(std::sync::atomic::Ordering::Relaxed) > 0
+}
+
 /// Where the cache lives by default: `$C2F_CACHE` (unless empty), else `cache/` in the data root.
 pub fn default_dir() -> PathBuf {
     match std::env::var_os("C2F_CACHE") {
@@ -298,7 +307,10 @@ impl Cache {
             .map_err(Error::io("opening the lock", &lock_path))?;
         if let Err(std::fs::TryLockError::WouldBlock) = lock.try_lock() {
             (self.notify)(&format!("cache: waiting for another process building {}", unit.id));
-            lock.lock().map_err(Error::io("locking", &lock_path))?;
+            WAITING.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let locked = lock.lock();
+            WAITING.fetch_sub(1, std::sync::atomic::Ordering::Relaxed);
+            locked.map_err(Error::io("locking", &lock_path))?;
         }
         // Another process may have built it while we waited.
         match self.load_with_cost::<T>(unit) {

@@ -369,3 +369,28 @@ fn messages_name_the_real_fault_once() {
     rejects(&o, &["task_space.start_height", "raise"], "start height");
     assert!(!stderr(&o).contains("scale it down"), "{}", stderr(&o));
 }
+
+#[test]
+fn a_stage_that_makes_no_progress_stops_the_run_and_writes_no_table() {
+    // A stall limit far below one trajectory's collection (≥ 0.1 s) stands in for a stage that
+    // hangs: the watchdog must stop the run, name the stage and the limit, and write no table.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_c2f"))
+        .args(["bench", "reaching", "--objects", "mug", "--quick", "--methods", "oracle", "--out"])
+        .arg(&out)
+        .arg("--cache")
+        .arg(dir.path().join("cache"))
+        .env("C2F_STALL_S", "0.02")
+        .output()
+        .unwrap();
+    rejects(&o, &["no progress", "mug", "C2F_STALL_S", "motion.linear_speed"], "stall");
+    assert!(!out.join("reaching.md").exists(), "a table was written by a stalled run");
+    let bad = Command::new(env!("CARGO_BIN_EXE_c2f"))
+        .args(["bench", "reaching", "--objects", "mug", "--quick", "--out"])
+        .arg(&out)
+        .env("C2F_STALL_S", "soon")
+        .output()
+        .unwrap();
+    rejects(&bad, &["C2F_STALL_S", "seconds"], "C2F_STALL_S=soon");
+}

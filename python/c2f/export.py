@@ -14,6 +14,8 @@ reuses it):
 ``to_npz`` writes them to one ``.npz``; ``to_hdf5`` to a robomimic-style HDF5 (``data/demo_K``
 per trajectory, with ``obs/wrist_image``, ``obs/tcp_pose``, ``labels`` and ``env_args``).
 ``python -m c2f.export NAME --kind d --format npz|hdf5 --out FILE`` does the same from a shell.
+``episodes(RUN.json)`` / ``episodes_to_npz`` turn a bench run's episode records into column
+arrays (one row per episode).
 """
 
 from __future__ import annotations
@@ -102,6 +104,47 @@ def to_hdf5(data: dict, path: str) -> None:
             g.attrs["env_args"] = json.dumps(
                 {"env_name": data["name"], "type": "c2f", "env_kwargs": {}, "fields": FIELDS, **data["meta"]}
             )
+
+    _atomic(path, write)
+
+
+def episodes(run: str | dict) -> dict:
+    """The episode records of a bench run (its ``.json`` path, or the dict ``c2f.bench`` returns)
+    as column arrays: one row per episode, every numeric or string field of the records (e.g.
+    Table I's ``pos_mm``, ``ori_deg``; Table II's ``success``, ``error_mm``), vectors as (N, k)
+    arrays (``object_pose``, ``bottleneck``, ``final_tcp``/``start``), ``None`` as NaN."""
+    if isinstance(run, (str, os.PathLike)):
+        with open(run) as f:
+            run = json.load(f)
+    eps = run["episodes"]
+    if not eps:
+        raise ValueError("the run has no episodes")
+    out = {}
+    for key in eps[0]:
+        vals = [e.get(key) for e in eps]
+        first = next((v for v in vals if v is not None), None)
+        if isinstance(first, bool):
+            out[key] = np.array([bool(v) for v in vals])
+        elif isinstance(first, (int, float)):
+            out[key] = np.array([np.nan if v is None else v for v in vals], dtype=np.float64 if isinstance(first, float) else np.int64)
+        elif isinstance(first, str) or first is None:
+            out[key] = np.array(["" if v is None else str(v) for v in vals])
+        elif isinstance(first, list) and all(isinstance(x, (int, float)) for x in first):
+            width = len(first)
+            out[key] = np.array([v if v is not None else [np.nan] * width for v in vals], dtype=np.float64)
+        else:
+            out[key] = np.array([json.dumps(v) for v in vals])  # nested records (metrics) as JSON text
+    out["provenance"] = np.array(json.dumps(run.get("provenance", {})))
+    return out
+
+
+def episodes_to_npz(run: str | dict, path: str) -> None:
+    """Writes ``episodes(run)`` to ``path`` (``.npz``), atomically."""
+    cols = episodes(run)
+
+    def write(tmp):
+        with open(tmp, "wb") as f:
+            np.savez_compressed(f, **cols)
 
     _atomic(path, write)
 

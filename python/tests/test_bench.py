@@ -101,3 +101,23 @@ def test_imitation_with_a_user_estimator(cache, tmp_path):
     r = c2f.bench.imitation(["vs", RunningMedian()], tasks=["lid"], quick=True, cache=cache, out=str(tmp_path))
     rows = {e["method"] for e in r["episodes"]}
     assert rows == {"Visual Servoing", "Running median", "Running median + Correction"}, rows
+    # The task envs reset to the imitation bench's poses too.
+    env = gym.make("c2f/Lid-v0")
+    for e in r["episodes"]:
+        _, info = env.reset(seed=r["provenance"]["seed"], options={"pose": e["pose"]})
+        np.testing.assert_allclose(info["object_pose"], e["object"], rtol=0, atol=1e-12)
+
+
+def test_shards_and_merge_carry_a_python_estimator(cache, tmp_path):
+    env = dict(os.environ, PYTHONPATH=HERE + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    base = ["--objects", "mug", "--quick", "--cache", cache, "--out", str(tmp_path), "--seed", "5",
+            "--methods", "visual-servoing,py:estimators:running_median"]
+    for shard in ["1/2", "2/2"]:
+        r = subprocess.run([sys.executable, "-m", "c2f", "bench", "reaching", "--shard", shard] + base, env=env,
+                           capture_output=True, text=True, timeout=900)
+        assert r.returncode == 0, r.stderr[-3000:]
+    r = subprocess.run([sys.executable, "-m", "c2f", "merge", "reaching"] + base, env=env, capture_output=True,
+                       text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-3000:]
+    rows = {e["method"] for e in json.load(open(tmp_path / "reaching.json"))["episodes"]}
+    assert rows == {"Visual Servoing", "Running median"}

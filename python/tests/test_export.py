@@ -64,3 +64,15 @@ def test_the_export_command(cache, tmp_path, capsys):
     assert np.load(out)["images"].shape[1:] == (64, 64, 3)
     assert c2f.export.main(["nothing", "--out", str(out), "--cache", cache]) == 1
     assert "knife" in capsys.readouterr().err
+
+
+def test_episode_records_as_columns(cache, tmp_path):
+    run = c2f.bench.reaching(["oracle", "visual-servoing"], objects=["mug"], quick=True, cache=cache,
+                             out=str(tmp_path))
+    cols = c2f.export.episodes(run)
+    n = len(run["episodes"])
+    assert cols["pos_mm"].shape == (n,) and cols["object_pose"].shape == (n, 3)
+    assert set(cols["method"]) == {"Oracle", "Visual Servoing"}
+    c2f.export.episodes_to_npz(str(tmp_path / "reaching.json"), str(tmp_path / "episodes.npz"))
+    z = np.load(tmp_path / "episodes.npz")
+    np.testing.assert_array_equal(z["pos_mm"], cols["pos_mm"])

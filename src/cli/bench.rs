@@ -91,17 +91,31 @@ impl Lines {
 }
 
 /// Runs `f` with progress: bars on a terminal, plain lines ([`Lines`]) otherwise.
-fn with_bars<R>(f: impl FnOnce(&Hooks) -> R) -> R {
+fn with_bars<R>(f: impl FnOnce(&Hooks) -> R) -> anyhow::Result<R> {
     use std::io::IsTerminal;
+    // Every progress report beats the stall watchdog (`super::watchdog`).
+    let dog = super::watchdog::Watchdog::start(super::watchdog::limit()?);
     if !std::io::stderr().is_terminal() {
         let lines = Lines::new();
         let hooks = Hooks {
-            stage: &|s: &str| lines.stage(s),
-            episode: &|d, n| lines.work("episodes", d, n),
-            collect: &|k, n| lines.work("trajectories", k, n),
-            epoch: &|e, m, _, _| lines.work("epochs", e, m),
+            stage: &|s: &str| {
+                dog.beat(Some(s));
+                lines.stage(s)
+            },
+            episode: &|d, n| {
+                dog.beat(None);
+                lines.work("episodes", d, n)
+            },
+            collect: &|k, n| {
+                dog.beat(None);
+                lines.work("trajectories", k, n)
+            },
+            epoch: &|e, m, _, _| {
+                dog.beat(None);
+                lines.work("epochs", e, m)
+            },
         };
-        return f(&hooks);
+        return Ok(f(&hooks));
     }
     let mp = MultiProgress::new();
     let stage = mp.add(ProgressBar::new_spinner());
@@ -109,21 +123,25 @@ fn with_bars<R>(f: impl FnOnce(&Hooks) -> R) -> R {
     work.set_style(style());
     let hooks = Hooks {
         stage: &|s: &str| {
+            dog.beat(Some(s));
             stage.set_message(s.to_string());
             stage.tick();
             work.set_position(0);
         },
         episode: &|d, n| {
+            dog.beat(None);
             work.set_length(n as u64);
             work.set_message("episodes");
             work.set_position(d as u64);
         },
         collect: &|k, n| {
+            dog.beat(None);
             work.set_length(n as u64);
             work.set_message("trajectories");
             work.set_position(k as u64);
         },
         epoch: &|e, m, tl, vl| {
+            dog.beat(None);
             work.set_length(m as u64);
             work.set_message(format!("epochs (loss {tl:.3}/{vl:.3})"));
             work.set_position(e as u64);
@@ -132,7 +150,7 @@ fn with_bars<R>(f: impl FnOnce(&Hooks) -> R) -> R {
     let r = f(&hooks);
     stage.finish_and_clear();
     work.finish_and_clear();
-    r
+    Ok(r)
 }
 
 /// The run's cache: building what it lacks, or (`merge`) requiring every unit. Checks, before
@@ -246,7 +264,7 @@ pub fn ablation(mut cfg: Config, a: &AblationArgs) -> anyhow::Result<()> {
         full: a.full,
         pose_range: a.pose_range,
     };
-    let runs = with_bars(|hooks| ablation::run(&cfg, &opts, &cache, hooks))?;
+    let runs = with_bars(|hooks| ablation::run(&cfg, &opts, &cache, hooks))??;
     let stages: Vec<(String, f64)> = vec![(
         "collect + train + evaluate".into(),
         runs.iter().flat_map(|f| &f.levels).flat_map(|l| l.run.stages.iter().map(|(_, t)| t)).sum(),
@@ -332,7 +350,7 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Resul
         shard: a.shard,
         pose_range: a.draw.pose_range,
     };
-    let run = with_bars(|hooks| reaching::run(&cfg, &opts, &cache, hooks))?;
+    let run = with_bars(|hooks| reaching::run(&cfg, &opts, &cache, hooks))??;
     let Some(run) = run else {
         shard_done(a.shard.unwrap_or(Shard { index: 1, count: 1 }), &cache, "reaching");
         return Ok(());
@@ -427,7 +445,7 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
         shard: a.shard,
         pose_range: a.draw.pose_range,
     };
-    let run = with_bars(|hooks| imitation::run(&cfg, &opts, &cache, hooks))?;
+    let run = with_bars(|hooks| imitation::run(&cfg, &opts, &cache, hooks))??;
     let Some(run) = run else {
         shard_done(a.shard.unwrap_or(Shard { index: 1, count: 1 }), &cache, "imitation");
         return Ok(());

@@ -12,6 +12,7 @@ mod bench;
 mod learn;
 mod robot;
 mod tasks;
+mod watchdog;
 
 /// Coarse-to-fine imitation learning (Johns, ICRA 2021) reproduced in MuJoCo.
 #[derive(Debug, Parser)]
