@@ -324,3 +324,16 @@ fn every_scene_reaches_the_start_poses_its_runs_use() {
             .unwrap_or_else(|e| panic!("{name}: {e}"));
     }
 }
+
+#[test]
+fn a_demo_whose_bottleneck_is_out_of_reach_is_named_with_its_fields() {
+    let text = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("assets/demos/knife.yaml"))
+        .unwrap()
+        .replace("  position: [0.0, 0.0, 0.255]", "  position: [0.9, 0.0, 0.255]")
+        .replace("  position: [0.6, 0.0, 0.255]", "  position: [1.5, 0.0, 0.255]");
+    let cfg = Config::default();
+    let demo = Demo::from_yaml_str(&text, "far.yaml", Some("knife"), &cfg.world()).unwrap();
+    let mut env = TaskEnv::new(tasks::find("knife").unwrap(), &cfg.world()).unwrap();
+    let e = episode::check_demo(&mut env, &demo).unwrap_err().to_string();
+    assert!(e.contains("knife") && e.contains("bottleneck_in_robot") && e.contains("out of the arm's reach"), "{e}");
+}

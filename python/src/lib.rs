@@ -252,13 +252,31 @@ fn names() -> PyResult<Vec<String>> {
 /// Runs the `c2f` command line in this process (`args` without the program name) with the GIL
 /// released, so that benches can call the Python estimators registered before; returns its exit
 /// status. `command` names the run in the result files' headers.
+///
+/// The run goes on in a thread of its own while this thread watches for Ctrl-C (Python handles
+/// signals only on its main thread, between bytecodes): an interrupt ends the process with
+/// status 130, as the binary's would; what the run cached stays valid (every unit is written
+/// atomically).
 #[pyfunction]
 #[pyo3(signature = (args, command=None))]
-fn run_cli(py: Python<'_>, args: Vec<String>, command: Option<String>) -> i32 {
+fn run_cli(py: Python<'_>, args: Vec<String>, command: Option<String>) -> PyResult<i32> {
     if let Some(c) = command {
         c2f::report::provenance::set_command(&c);
     }
-    py.detach(|| c2f::cli::run_args(Some(args)))
+    let run = std::thread::Builder::new()
+        .name("c2f-run".into())
+        .spawn(move || c2f::cli::run_args(Some(args)))
+        .map_err(|e| err(format!("could not start the run's thread: {e}")))?;
+    loop {
+        if run.is_finished() {
+            return run.join().map_err(|_| err("the run panicked (its message is above)"));
+        }
+        py.detach(|| std::thread::sleep(std::time::Duration::from_millis(50)));
+        if let Err(e) = py.check_signals() {
+            eprintln!("\ninterrupted ({}): stopping the run; what it cached is kept", e.value(py));
+            std::process::exit(130);
+        }
+    }
 }
 
 /// A Python estimator inside the benches: one instance per episode (from its factory), fed the
@@ -290,7 +308,7 @@ fn describe(py: Python<'_>, e: &PyErr) -> String {
     s
 }
 
-fn three(py: Python<'_>, v: &Bound<'_, PyAny>, what: &str) -> Result<[f64; 3], String> {
+fn three(v: &Bound<'_, PyAny>, what: &str) -> Result<[f64; 3], String> {
     let items: Vec<f64> = match v.extract::<Vec<f64>>() {
         Ok(x) => x,
         Err(_) => {
@@ -299,7 +317,6 @@ fn three(py: Python<'_>, v: &Bound<'_, PyAny>, what: &str) -> Result<[f64; 3], S
                 Ok(x) => x,
                 Err(_) => {
                     let r = v.repr().map(|r| r.to_string()).unwrap_or_default();
-                    let _ = py;
                     return Err(format!("{what} must be 3 numbers (x m, y m, yaw rad), got {r}"));
                 }
             }
@@ -372,14 +389,14 @@ impl Estimator for PyEstimator {
             let nested = pair.as_ref().is_some_and(|(a, _)| a.len().is_ok_and(|n| n == 3));
             let (p, s) = if nested {
                 let (a, b) = pair.expect("checked above");
-                let p = three(py, &a, "update()'s estimate").map_err(|m| user_error(&name, m))?;
-                let s = three(py, &b, "update()'s σ").map_err(|m| user_error(&name, m))?;
+                let p = three(&a, "update()'s estimate").map_err(|m| user_error(&name, m))?;
+                let s = three(&b, "update()'s σ").map_err(|m| user_error(&name, m))?;
                 if s.iter().any(|x| *x < 0.0) {
                     return Err(user_error(&name, format!("update()'s σ must be ≥ 0, got {s:?}")));
                 }
                 (p, Some(Sigma3::new(s[0], s[1], s[2])))
             } else {
-                (three(py, &out, "update()'s estimate").map_err(|m| user_error(&name, m))?, None)
+                (three(&out, "update()'s estimate").map_err(|m| user_error(&name, m))?, None)
             };
             Ok((Pose2::new(p[0], p[1], p[2]), s))
         })?;

@@ -121,3 +121,18 @@ def test_shards_and_merge_carry_a_python_estimator(cache, tmp_path):
     assert r.returncode == 0, r.stderr[-3000:]
     rows = {e["method"] for e in json.load(open(tmp_path / "reaching.json"))["episodes"]}
     assert rows == {"Visual Servoing", "Running median"}
+
+
+def test_ctrl_c_stops_a_bench_run_from_python(tmp_path):
+    import signal
+    import time
+
+    code = ("import c2f; c2f.bench.reaching(['oracle'], objects=['kettle'], quick=True, "
+            f"cache={str(tmp_path / 'cache')!r}, out={str(tmp_path)!r})")
+    p = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
+    time.sleep(3)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err[-2000:]
+    assert "interrupted" in err
+    assert not (tmp_path / "reaching.md").exists()

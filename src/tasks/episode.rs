@@ -157,7 +157,16 @@ pub const MAX_SPEED_DEMAND: f64 = 3.0;
 
 fn check_demo_geometry(env: &mut TaskEnv, demo: &Demo) -> Result<()> {
     let object = demo.object_training_pose;
-    env.reset(&object, &demo.bottleneck_in_robot, demo.initial_gripper())?;
+    env.reset(&object, &demo.bottleneck_in_robot, demo.initial_gripper()).map_err(|e| match e {
+        Error::Motion(m) => Error::Invalid(format!(
+            "demo of '{}': its bottleneck (bottleneck_in_robot, {:?} m; bottleneck_in_object placed at \
+             object_training_pose) is out of the arm's reach ({m}): record the demo with its first pose within \
+             reach, above the task space",
+            demo.task,
+            demo.bottleneck_in_robot.translation.vector.as_slice()
+        )),
+        e => e,
+    })?;
     let top = env.object_top();
     let z = demo.bottleneck_in_robot.translation.z;
     if z < top {
