@@ -109,7 +109,7 @@ def _method_args(methods: Iterable[Any] | None, rows_with_correction: bool = Fal
 
 def _run(kind: str, methods, out: str, extra: list[str]) -> dict[str, Any]:
     args = ["bench", kind, "--out", str(out)] + _method_args(methods, kind == "imitation") + extra
-    status = _native.run_cli(args, "python: c2f.bench." + kind + " " + " ".join(args[2:]))
+    status = _native.run_cli(args, "c2f " + " ".join(args) + f" (from Python: c2f.bench.{kind})")
     if status != 0:
         raise RuntimeError(f"c2f bench {kind} failed (exit status {status}); its message is above")
     stem = _stem(kind, extra)

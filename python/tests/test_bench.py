@@ -14,6 +14,7 @@ import c2f
 from estimators import NearestInD, Raises, ReturnsNaN, RunningMedian, WrongShape
 
 HERE = os.path.dirname(__file__)
+ROOT = os.path.dirname(os.path.dirname(HERE))
 PAPER = ["oracle", "visual-servoing", "filtering-prior"]
 
 
@@ -34,7 +35,12 @@ def test_user_rows_and_verdicts_are_in_the_table(run):
     md = open(os.path.join(out, "reaching.md")).read()
     assert "Running median" in md and "Nearest image in D" in md
     assert "Not the paper's: Running median beats Visual Servoing" in md
-    assert "python: c2f.bench.reaching" in md  # the header names the command
+    assert "(from Python: c2f.bench.reaching)" in md  # the header names the command
+    # The plain binary renders it again (its rows are keyed by name, the episodes recomputed).
+    again = subprocess.run([os.path.join(ROOT, "target", "release", "c2f"), "report", os.path.join(out, "reaching.json"),
+                            "--out", os.path.join(out, "again")], capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    assert "Not the paper's: Running median beats" in open(os.path.join(out, "again", "reaching.md")).read()
 
 
 def test_user_episodes_run_on_the_bench_poses(run):

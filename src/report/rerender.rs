@@ -23,8 +23,11 @@ pub enum ResultKind {
 
 impl ResultKind {
     /// The bench named after `bench` or `merge` in a provenance's command line.
+    /// The program may be `c2f`, a path to it, or `python -m c2f`.
     pub fn of_command(command: &str) -> Option<ResultKind> {
-        let words: Vec<&str> = command.split_whitespace().collect();
+        let all: Vec<&str> = command.split_whitespace().collect();
+        let program = all.iter().position(|w| *w == "c2f" || w.ends_with("/c2f")).unwrap_or(0);
+        let words = &all[program..];
         if words.get(1) == Some(&"equivalence") {
             return Some(ResultKind::Equivalence);
         }
@@ -101,4 +104,21 @@ pub fn rerender(json: &Path, out: &Path, rendered: Rendered) -> Result<(ResultKi
         }
     }
     Ok((kind, stem))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bench_is_found_after_c2f_or_python_dash_m_c2f() {
+        let k = ResultKind::of_command;
+        assert_eq!(k("c2f bench reaching --quick"), Some(ResultKind::Reaching));
+        assert_eq!(k("/usr/bin/c2f merge imitation"), Some(ResultKind::Imitation));
+        assert_eq!(k("python -m c2f bench ablation --factors realism"), Some(ResultKind::Ablation));
+        assert_eq!(k("c2f bench reaching --out x (from Python: c2f.bench.reaching)"), Some(ResultKind::Reaching));
+        assert_eq!(k("python -m c2f readings a.json b.json"), Some(ResultKind::Readings));
+        assert_eq!(k("c2f equivalence a.json b.json"), Some(ResultKind::Equivalence));
+        assert_eq!(k("c2f train --scene mug"), None);
+    }
 }
