@@ -2,7 +2,8 @@
 //! README's one command (`pip install ./python`), then its pytest suite (Gymnasium's `check_env`
 //! on every environment, a vector env of 2, seeded resets against the bench's poses, numpy-only
 //! estimators scored in both benches, bad estimators, the exports). Needs Python ≥ 3.10 with pip
-//! and the package registry; `C2F_SKIP_PYTHON=1` skips it, saying so.
+//! and the package registry: without such a Python it is skipped, saying so, unless
+//! `C2F_REQUIRE_PYTHON=1` (CI) makes that a failure; `C2F_SKIP_PYTHON=1` skips it outright.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -12,9 +13,15 @@ fn run(cmd: &mut Command, what: &str) {
     assert!(status.success(), "{what} failed ({status})");
 }
 
-fn python() -> String {
+/// Whether a missing Python ≥ 3.10 fails the test (CI: `.ci/run` sets it) or skips it (a user
+/// who never touches Python runs `cargo test` as before).
+fn required() -> bool {
+    std::env::var("C2F_REQUIRE_PYTHON").is_ok_and(|v| v == "1")
+}
+
+fn python() -> Option<String> {
     if let Ok(p) = std::env::var("PYTHON") {
-        return p;
+        return Some(p);
     }
     // The first python3 of at least 3.10 (gymnasium 1.x needs it).
     for p in ["python3", "python3.13", "python3.12", "python3.11", "python3.10"] {
@@ -23,10 +30,10 @@ fn python() -> String {
             .status()
             .is_ok_and(|s| s.success());
         if ok {
-            return p.to_string();
+            return Some(p.to_string());
         }
     }
-    panic!("no Python >= 3.10 found (set PYTHON=/path/to/python3, or C2F_SKIP_PYTHON=1 to skip the Python tests)");
+    None
 }
 
 #[test]
@@ -38,7 +45,12 @@ fn the_python_package_installs_and_its_tests_pass() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let work = tempfile::tempdir().expect("a temp dir");
     let venv = work.path().join("venv");
-    let py = python();
+    let Some(py) = python() else {
+        let why = "no Python >= 3.10 found (set PYTHON=/path/to/python3)";
+        assert!(!required(), "{why}; C2F_REQUIRE_PYTHON=1 asks for the Python tests");
+        eprintln!("skipped: {why}; the Python package's tests did not run");
+        return;
+    };
     let made = Command::new(&py).args(["-m", "venv"]).arg(&venv).status().is_ok_and(|s| s.success());
     if !made {
         // Debian's python3 without python3-venv: virtualenv from PyPI does the same.
