@@ -384,7 +384,8 @@ fn a_stage_that_makes_no_progress_stops_the_run_and_writes_no_table() {
         .env("C2F_STALL_S", "0.02")
         .output()
         .unwrap();
-    rejects(&o, &["no progress", "mug", "C2F_STALL_S", "motion.linear_speed"], "stall");
+    // Which stage it names depends on how far the run got in 0.02 s (the machine's load): any.
+    rejects(&o, &["no progress", "in stage \"", "C2F_STALL_S", "motion.linear_speed"], "stall");
     assert!(!out.join("reaching.md").exists(), "a table was written by a stalled run");
     let bad = Command::new(env!("CARGO_BIN_EXE_c2f"))
         .args(["bench", "reaching", "--objects", "mug", "--quick", "--out"])

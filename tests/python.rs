@@ -86,6 +86,8 @@ fn the_python_package_installs_and_its_tests_pass() {
         Command::new(&py)
             .args(["-m", "pytest", "-q", "-p", "no:cacheprovider", "python/tests"])
             .env("C2F_TEST_CACHE", work.path().join("cache"))
+            // The plain binary, for the test that renders a Python run's report with it.
+            .env("C2F_BIN", env!("CARGO_BIN_EXE_c2f"))
             .env_remove("VIRTUAL_ENV")
             .current_dir(root),
         "the Python package's tests (python/tests)",

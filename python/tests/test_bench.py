@@ -37,7 +37,8 @@ def test_user_rows_and_verdicts_are_in_the_table(run):
     assert "Not the paper's: Running median beats Visual Servoing" in md
     assert "(from Python: c2f.bench.reaching)" in md  # the header names the command
     # The plain binary renders it again (its rows are keyed by name, the episodes recomputed).
-    again = subprocess.run([os.path.join(ROOT, "target", "release", "c2f"), "report", os.path.join(out, "reaching.json"),
+    binary = os.environ.get("C2F_BIN") or os.path.join(ROOT, "target", "release", "c2f")
+    again = subprocess.run([binary, "report", os.path.join(out, "reaching.json"),
                             "--out", os.path.join(out, "again")], capture_output=True, text=True)
     assert again.returncode == 0, again.stderr
     assert "Not the paper's: Running median beats" in open(os.path.join(out, "again", "reaching.md")).read()
