@@ -8,7 +8,10 @@ fn main() {
         Ok(d) => std::path::PathBuf::from(d),
         Err(_) => {
             let root = std::path::PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets it")).join("..");
-            std::env::var("C2F_MUJOCO_DIR").map(std::path::PathBuf::from).unwrap_or_else(|_| root.join("third_party/mujoco")).join("lib")
+            std::env::var("C2F_MUJOCO_DIR")
+                .map(std::path::PathBuf::from)
+                .unwrap_or_else(|_| root.join("third_party/mujoco"))
+                .join("lib")
         }
     };
     println!("cargo::rustc-link-arg=-Wl,-rpath,{}", dir.display());

@@ -171,7 +171,8 @@ impl Env {
         let wrist = Camera::wrist_for(world.model(), &world.arm, cfg.camera.wrist_size, cfg.train.net.input)?;
         let object = ObjectPose::training(&cfg.task_space);
         let truth = Pose::identity();
-        let mut env = Env { name, opts, kind, wrist, scene_cam: None, drawn: None, seed: 0, index: 0, object, truth, steps: 0 };
+        let mut env =
+            Env { name, opts, kind, wrist, scene_cam: None, drawn: None, seed: 0, index: 0, object, truth, steps: 0 };
         env.reset(0, 0)?;
         Ok(env)
     }
@@ -222,7 +223,8 @@ impl Env {
     fn pose(&mut self, seed: u64, index: usize) -> Result<ObjectPose> {
         let have = self.drawn.as_ref().is_some_and(|(s, d)| *s == seed && d.poses.len() > index);
         if !have {
-            let n = (index + 1).max(self.drawn.as_ref().filter(|(s, _)| *s == seed).map_or(0, |(_, d)| 2 * d.poses.len()));
+            let n =
+                (index + 1).max(self.drawn.as_ref().filter(|(s, _)| *s == seed).map_or(0, |(_, d)| 2 * d.poses.len()));
             let cfg = self.opts.config.clone();
             let range = self.opts.pose_range;
             let drawn = match &mut self.kind {
@@ -398,8 +400,7 @@ impl Env {
             Kind::Reach { .. } => StepOutcome { success: false, terminated: true, reason: None, metrics: Vec::new() },
             Kind::Task { env, setup } => {
                 let metrics_before = {
-                    let (mm, h_mm, deg) =
-                        reach_error(&xyz_yaw(&env.world.true_tcp_pose()), &xyz_yaw(&self.truth));
+                    let (mm, h_mm, deg) = reach_error(&xyz_yaw(&env.world.true_tcp_pose()), &xyz_yaw(&self.truth));
                     vec![("error_mm".into(), mm), ("error_h_mm".into(), h_mm), ("error_deg".into(), deg)]
                 };
                 let o = finish_episode(env, &setup.demo, &EpisodeOptions::default());

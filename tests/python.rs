@@ -78,7 +78,16 @@ fn the_python_package_installs_and_its_tests_pass() {
     );
     run(
         Command::new(&py)
-            .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check", "pytest>=8", "h5py>=3", "mujoco==3.17.0"])
+            .args([
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--disable-pip-version-check",
+                "pytest>=8",
+                "h5py>=3",
+                "mujoco==3.17.0",
+            ])
             .current_dir(root),
         "installing the test tools (pytest, h5py, mujoco)",
     );

@@ -107,7 +107,9 @@ impl Env {
             opts.wrappers = w;
         }
         if !(16..=4096).contains(&scene_size.0) || !(16..=4096).contains(&scene_size.1) {
-            return Err(PyValueError::new_err(format!("scene_size {scene_size:?}: each side must be 16 to 4096 pixels")));
+            return Err(PyValueError::new_err(format!(
+                "scene_size {scene_size:?}: each side must be 16 to 4096 pixels"
+            )));
         }
         opts.scene_size = scene_size;
         if !(success_mm > 0.0 && success_mm.is_finite() && success_deg > 0.0 && success_deg.is_finite()) {
@@ -170,7 +172,9 @@ impl Env {
     /// `index`); returns the observation.
     fn reset<'py>(&mut self, py: Python<'py>, seed: u64, index: usize) -> PyResult<Bound<'py, PyDict>> {
         if index > 10_000 {
-            return Err(PyValueError::new_err(format!("pose index {index}: at most 10000 (the benches' --poses bound)")));
+            return Err(PyValueError::new_err(format!(
+                "pose index {index}: at most 10000 (the benches' --poses bound)"
+            )));
         }
         let o = SameThread(&mut self.inner).run(py, |e| e.reset(seed, index).and_then(|_| e.observe())).map_err(err)?;
         obs_dict(py, o)
@@ -374,9 +378,7 @@ impl Estimator for PyEstimator {
                 .map_err(|e| user_error(&name, e.to_string()))?;
             let tcp = PyArray1::from_slice(py, &view.tcp);
             let pred: Option<Bound<'_, PyAny>> = match &view.prediction {
-                Some(p) => Some(
-                    PyArray1::from_vec(py, vec![p.pose.x, p.pose.y, p.pose.yaw]).into_any(),
-                ),
+                Some(p) => Some(PyArray1::from_vec(py, vec![p.pose.x, p.pose.y, p.pose.yaw]).into_any()),
                 None => None,
             };
             let out = obj
@@ -424,7 +426,9 @@ fn register_estimator(
         Some("prior") => Some(Uncertainty::Prior),
         Some("dropout") => Some(Uncertainty::Dropout),
         Some("predicted") => Some(Uncertainty::Predicted),
-        Some(o) => return Err(PyValueError::new_err(format!("sigma {o:?}: use None, 'prior', 'dropout' or 'predicted'"))),
+        Some(o) => {
+            return Err(PyValueError::new_err(format!("sigma {o:?}: use None, 'prior', 'dropout' or 'predicted'")))
+        }
     };
     if sigma.is_some() && !uses_f {
         return Err(PyValueError::new_err("a σ of f's prediction needs uses_f=True"));
@@ -485,7 +489,15 @@ fn dataset<'py>(
         .run(py, move |_| -> c2f::Result<_> {
             let setup = c2f::envs::setup(&name, &cfg, seed, &c2f::paths::data("assets/demos"))?;
             let cache = c2f::cache::Cache::new(cache.unwrap_or_else(c2f::cache::default_dir));
-            c2f::bench::units::dataset(&cache, c2f::bench::units::Code::built(), setup.as_ref(), &cfg, kind, seed, &|_| {})
+            c2f::bench::units::dataset(
+                &cache,
+                c2f::bench::units::Code::built(),
+                setup.as_ref(),
+                &cfg,
+                kind,
+                seed,
+                &|_| {},
+            )
         })
         .map_err(err)?;
     let (n, side, ch) = (ds.len(), ds.image_size(), ds.channels().count());
