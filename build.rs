@@ -72,4 +72,6 @@ fn main() {
         }
     };
     println!("cargo::rustc-link-arg=-Wl,-rpath,{}", lib_dir.display());
+    // For dependents' build scripts (the Python extension): DEP_C2F_MUJOCO_LIB_DIR.
+    println!("cargo::metadata=lib_dir={}", lib_dir.display());
 }

@@ -1,18 +1,11 @@
-//! Build script of the extension: bakes MuJoCo's directory into its rpath (the way the `c2f`
-//! binary finds it, see the crate's own build.rs), so `import c2f` needs no LD_LIBRARY_PATH.
+//! Build script of the extension: bakes MuJoCo's directory into its rpath, so `import c2f` needs no
+//! LD_LIBRARY_PATH. The directory is the one the `c2f` crate's build script found or fetched (see
+//! its build.rs), handed over as cargo's `links` metadata: one lookup for the binary and the
+//! extension.
 
 fn main() {
-    println!("cargo::rerun-if-env-changed=MUJOCO_DYNAMIC_LINK_DIR");
-    println!("cargo::rerun-if-env-changed=C2F_MUJOCO_DIR");
-    let dir = match std::env::var("MUJOCO_DYNAMIC_LINK_DIR") {
-        Ok(d) => std::path::PathBuf::from(d),
-        Err(_) => {
-            let root = std::path::PathBuf::from(std::env::var("CARGO_MANIFEST_DIR").expect("cargo sets it")).join("..");
-            std::env::var("C2F_MUJOCO_DIR")
-                .map(std::path::PathBuf::from)
-                .unwrap_or_else(|_| root.join("third_party/mujoco"))
-                .join("lib")
-        }
-    };
-    println!("cargo::rustc-link-arg=-Wl,-rpath,{}", dir.display());
+    println!("cargo::rerun-if-env-changed=DEP_C2F_MUJOCO_LIB_DIR");
+    let dir = std::env::var("DEP_C2F_MUJOCO_LIB_DIR")
+        .expect("the c2f crate's build script sets links metadata lib_dir (Cargo.toml: links = \"c2f-mujoco\")");
+    println!("cargo::rustc-link-arg=-Wl,-rpath,{dir}");
 }

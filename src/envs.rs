@@ -69,6 +69,22 @@ enum Kind {
     Task { env: Box<TaskEnv>, setup: TaskSetup },
 }
 
+impl Kind {
+    fn world(&self) -> &World {
+        match self {
+            Kind::Reach { world, .. } => world,
+            Kind::Task { env, .. } => &env.world,
+        }
+    }
+
+    fn world_mut(&mut self) -> &mut World {
+        match self {
+            Kind::Reach { world, .. } => world,
+            Kind::Task { env, .. } => &mut env.world,
+        }
+    }
+}
+
 /// One observation: the wrist image and the arm's own state.
 #[derive(Debug, Clone)]
 pub struct Observation {
@@ -164,10 +180,7 @@ impl Env {
                 }
             }
         };
-        let world = match &kind {
-            Kind::Reach { world, .. } => world,
-            Kind::Task { env, .. } => &env.world,
-        };
+        let world = kind.world();
         let wrist = Camera::wrist_for(world.model(), &world.arm, cfg.camera.wrist_size, cfg.train.net.input)?;
         let object = ObjectPose::training(&cfg.task_space);
         let truth = Pose::identity();
@@ -199,17 +212,11 @@ impl Env {
 
     /// The world.
     pub fn world(&self) -> &World {
-        match &self.kind {
-            Kind::Reach { world, .. } => world,
-            Kind::Task { env, .. } => &env.world,
-        }
+        self.kind.world()
     }
 
     fn world_mut(&mut self) -> &mut World {
-        match &mut self.kind {
-            Kind::Reach { world, .. } => world,
-            Kind::Task { env, .. } => &mut env.world,
-        }
+        self.kind.world_mut()
     }
 
     /// The options it was built with.
@@ -314,11 +321,7 @@ impl Env {
         let mut image = vec![0u8; self.wrist.image_len()];
         let (size, _) = self.wrist.size();
         let channels = self.wrist.channels().count();
-        let kind = &mut self.kind;
-        let world = match kind {
-            Kind::Reach { world, .. } => world,
-            Kind::Task { env, .. } => &mut env.world,
-        };
+        let world = self.kind.world_mut();
         self.wrist.render_into(&mut world.data, &mut image)?;
         let p = world.tcp_pose();
         let (t, q) = (p.translation.vector, p.rotation.into_inner());
@@ -332,11 +335,7 @@ impl Env {
             let world = self.world();
             self.scene_cam = Some(Camera::scene(world.model(), &world.arm, w, h)?);
         }
-        let kind = &mut self.kind;
-        let world = match kind {
-            Kind::Reach { world, .. } => world,
-            Kind::Task { env, .. } => &mut env.world,
-        };
+        let world = self.kind.world_mut();
         let cam = self.scene_cam.as_mut().expect("made above");
         let img = cam.render(&mut world.data)?;
         let (w, h) = cam.size();
@@ -396,29 +395,24 @@ impl Env {
         let target = vertical(estimate.x.clamp(b[0], b[1]), estimate.y.clamp(b[2], b[3]), h, estimate.yaw);
         let steps = self.world_mut().move_line(&target);
         self.steps += steps;
-        let mut out = match &mut self.kind {
-            Kind::Reach { .. } => StepOutcome { success: false, terminated: true, reason: None, metrics: Vec::new() },
-            Kind::Task { env, setup } => {
-                let metrics_before = {
-                    let (mm, h_mm, deg) = reach_error(&xyz_yaw(&env.world.true_tcp_pose()), &xyz_yaw(&self.truth));
-                    vec![("error_mm".into(), mm), ("error_h_mm".into(), h_mm), ("error_deg".into(), deg)]
-                };
-                let o = finish_episode(env, &setup.demo, &EpisodeOptions::default());
-                self.steps += o.steps;
-                let mut metrics = o.metrics;
-                metrics.extend(metrics_before);
-                return Ok(StepOutcome { success: o.success, terminated: true, reason: o.reason, metrics });
-            }
-        };
-        out.success = self.at_bottleneck();
-        out.metrics = self.error_metrics();
-        if !out.success {
+        // The errors at h, before a task's replay moves the arm on.
+        let at_h = self.error_metrics();
+        if let Kind::Task { env, setup } = &mut self.kind {
+            let o = finish_episode(env, &setup.demo, &EpisodeOptions::default());
+            self.steps += o.steps;
+            let mut metrics = o.metrics;
+            metrics.extend(at_h);
+            return Ok(StepOutcome { success: o.success, terminated: true, reason: o.reason, metrics });
+        }
+        let success = self.at_bottleneck();
+        let reason = (!success).then(|| {
             let (mm, _, deg) = self.error();
-            out.reason = Some(format!(
+            format!(
                 "ended {mm:.1} mm and {deg:.1}° from the bottleneck (tolerances {} mm, {}°)",
                 self.opts.success_mm, self.opts.success_deg
-            ));
-        }
+            )
+        });
+        let out = StepOutcome { success, terminated: true, reason, metrics: at_h };
         Ok(out)
     }
 
