@@ -34,7 +34,7 @@ fn quick_reaching_bench_writes_every_method() {
     assert_eq!(r.episodes.len(), 2 * methods);
     let out = dir.path().join("out");
     let report = c2f::report::reaching::report(&r, Provenance::new(&cfg, 3, &[3])).unwrap();
-    c2f::report::reaching::write(&report, &out, "reaching").unwrap();
+    c2f::report::BenchReport::write(&report, &out, "reaching").unwrap();
     let json: serde_json::Value = serde_json::from_slice(&std::fs::read(out.join("reaching.json")).unwrap()).unwrap();
     for key in ["provenance", "objects", "poses_per_object", "methods", "paper", "findings"] {
         assert!(json.get(key).is_some(), "reaching.json lacks {key}");
@@ -80,7 +80,7 @@ fn quick_reaching_bench_writes_every_method() {
         let mean = (m.per_seed[0].pos_mm.mean + m.per_seed[1].pos_mm.mean) / 2.0;
         assert!((m.pos_mm.mean - mean).abs() < 1e-9 && m.pos_mean_seed_sd >= 0.0, "{}", m.name);
     }
-    c2f::report::reaching::write(&rep, &out, "reaching").unwrap();
+    c2f::report::BenchReport::write(&rep, &out, "reaching").unwrap();
     let md = std::fs::read_to_string(out.join("reaching.md")).unwrap();
     assert!(md.contains("Per training seed") && md.contains(" ±"));
 }

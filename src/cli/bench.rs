@@ -357,7 +357,7 @@ pub fn reaching(mut cfg: Config, a: &ReachingArgs, merge: bool) -> anyhow::Resul
     };
     let prov = provenance(started, &run.stages, t0, &cache);
     let r = crate::report::reaching::report(&run, prov)?;
-    crate::report::reaching::write(&r, &a.out, &stem)?;
+    crate::report::BenchReport::write(&r, &a.out, &stem)?;
     println!("{:24} {:>9} {:>9} {:>9} {:>9}", "method", "pos mm", "ori °", "paper mm", "paper °");
     for m in &r.methods {
         let p = r.paper.iter().find(|p| p.name == m.name);
@@ -457,7 +457,7 @@ pub fn imitation(mut cfg: Config, a: &ImitationArgs, merge: bool) -> anyhow::Res
         println!("wrote {} (a video and a strip per episode)", index.display());
     }
     let r = crate::report::imitation::report(&run, prov)?;
-    crate::report::imitation::write(&r, &a.out, &stem)?;
+    crate::report::BenchReport::write(&r, &a.out, &stem)?;
     print!("{:30}", "method");
     for t in &r.tasks {
         print!(" {:>11}", t);

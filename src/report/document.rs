@@ -458,51 +458,6 @@ impl Document {
     }
 }
 
-/// Checks that a result file's episodes are complete: every (scene, seed, method) cell holds
-/// exactly `poses` episodes, and no episode names a scene, seed or method the file does not list.
-/// `cells` yields each episode's (scene, seed, method). The error names the file's first
-/// disagreement.
-pub fn check_cells<'a>(
-    what: &str,
-    scenes: &[String],
-    seeds: &[u64],
-    methods: &[String],
-    poses: usize,
-    cells: impl Iterator<Item = (&'a str, u64, &'a str)>,
-) -> crate::error::Result<()> {
-    use std::collections::BTreeMap;
-    let bad =
-        |m: String| Err(crate::error::Error::Invalid(format!("{what}: {m}; the file does not agree with itself")));
-    if poses == 0 || scenes.is_empty() || seeds.is_empty() || methods.is_empty() {
-        return bad(format!(
-            "it lists {} scenes, {} seeds, {} methods and {poses} poses each: nothing to report",
-            scenes.len(),
-            seeds.len(),
-            methods.len()
-        ));
-    }
-    let mut n: BTreeMap<(&str, u64, &str), usize> = BTreeMap::new();
-    for (sc, se, m) in cells {
-        if !scenes.iter().any(|s| s == sc) || !seeds.contains(&se) || !methods.iter().any(|x| x == m) {
-            return bad(format!(
-                "an episode of {sc}, seed {se}, {m} is not among the listed scenes, seeds and methods"
-            ));
-        }
-        *n.entry((sc, se, m)).or_default() += 1;
-    }
-    for sc in scenes {
-        for &se in seeds {
-            for m in methods {
-                let k = n.get(&(sc.as_str(), se, m.as_str())).copied().unwrap_or(0);
-                if k != poses {
-                    return bad(format!("{sc}, seed {se}, {m} has {k} episodes, not the {poses} poses it claims"));
-                }
-            }
-        }
-    }
-    Ok(())
-}
-
 /// Whether two recomputed numbers agree (NaN agrees with NaN: an empty cell).
 pub fn same_number(a: f64, b: f64) -> bool {
     (a.is_nan() && b.is_nan()) || (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()))

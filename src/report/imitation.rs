@@ -15,7 +15,7 @@ use crate::estimate::wilson95;
 use crate::report::document::{per_ring, Parts};
 use crate::report::paper::{self, ImitationRow, Named, PaperTable};
 use crate::report::stats::{compare_success, compare_values, sample_sd, Pair};
-use crate::report::{fmt0, fmt1, Document, Finding, Provenance, Table, TestPoses};
+use crate::report::{fmt0, fmt1, BenchReport, Document, Finding, Provenance, Table, TestPoses};
 
 /// One training seed's success per task and its average.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -83,40 +83,62 @@ pub struct PaperRow {
     pub average: f64,
 }
 
-impl ImitationReport {
-    /// Checks the file against itself before it is rendered: its episodes complete (every task,
-    /// seed and method holds `poses_per_task`), and every row's success recomputed from them
-    /// equal to the stored one. A file that fails is refused, not rendered.
-    pub fn check(&self) -> Result<()> {
-        let names: Vec<String> = self.methods.iter().map(|r| r.name.clone()).collect();
-        crate::report::document::check_cells(
-            "imitation result",
-            &self.tasks,
-            &self.seeds,
-            &names,
-            self.poses_per_task,
-            self.episodes.iter().map(|e| (e.task.as_str(), e.seed, e.method.as_str())),
-        )?;
+impl BenchReport for ImitationReport {
+    const WHAT: &'static str = "imitation result";
+    const FIGURE_LINK: Option<&'static str> = Some("success per task and method");
+
+    fn scenes(&self) -> &[String] {
+        &self.tasks
+    }
+
+    fn seeds(&self) -> &[u64] {
+        &self.seeds
+    }
+
+    fn poses(&self) -> usize {
+        self.poses_per_task
+    }
+
+    fn row_names(&self) -> Vec<String> {
+        self.methods.iter().map(|r| r.name.clone()).collect()
+    }
+
+    fn cells(&self) -> Vec<(&str, u64, &str)> {
+        self.episodes.iter().map(|e| (e.task.as_str(), e.seed, e.method.as_str())).collect()
+    }
+
+    fn disagreement(&self) -> Option<String> {
         use crate::report::document::same_number as same;
-        for r in &self.methods {
+        self.methods.iter().find_map(|r| {
             let again = method_row(&r.name, &self.episodes, &self.tasks, &self.seeds);
             let bad = self
                 .tasks
                 .iter()
                 .find(|t| !same(again.success_pct[*t], r.success_pct.get(*t).copied().unwrap_or(f64::NAN)));
-            if let Some(t) = bad.or(if same(again.average, r.average) { None } else { self.tasks.first() }) {
-                return Err(crate::error::Error::Invalid(format!(
-                    "imitation result: {}'s success on {t} is {:?} % in the file but {:.1} % from its episodes (average \
-                     {:.1} against {:.1}); the file does not agree with itself",
+            bad.or(if same(again.average, r.average) { None } else { self.tasks.first() }).map(|t| {
+                format!(
+                    "{}'s success on {t} is {:?} % in the file but {:.1} % from its episodes (average {:.1} against \
+                     {:.1})",
                     r.name,
                     r.success_pct.get(t),
                     again.success_pct[t],
                     r.average,
                     again.average
-                )));
-            }
-        }
-        Ok(())
+                )
+            })
+        })
+    }
+
+    fn document(&self) -> Result<Document> {
+        document(self)
+    }
+
+    fn figure(&self, path: &Path) -> Result<()> {
+        let sim: Vec<(String, BTreeMap<String, f64>, f64)> =
+            self.methods.iter().map(|m| (m.name.clone(), m.success_pct.clone(), m.average)).collect();
+        let pap: Vec<(String, BTreeMap<String, f64>, f64)> =
+            self.paper.iter().map(|m| (m.name.clone(), m.success_pct.clone(), m.average)).collect();
+        crate::report::figure::success_bars(&self.tasks, &sim, &pap, path)
     }
 }
 
@@ -553,20 +575,6 @@ fn document(r: &ImitationReport) -> Result<Document> {
         episodes,
         json: serde_json::to_value(r).map_err(|e| crate::Error::Invalid(format!("encoding the report: {e}")))?,
     })
-}
-
-/// Writes STEM.{md,csv,tex,json} and STEM.png into `out` (`stem`: imitation, or imitation-thorough).
-pub fn write(r: &ImitationReport, out: &Path, stem: &str) -> Result<()> {
-    let mut doc = document(r)?;
-    doc.stem = stem.to_string();
-    // The figure beside this file, not the default run's (a thorough run writes both stems).
-    doc.after_table = format!("\n![success per task and method]({stem}.png)\n");
-    doc.write(out)?;
-    let sim: Vec<(String, BTreeMap<String, f64>, f64)> =
-        r.methods.iter().map(|m| (m.name.clone(), m.success_pct.clone(), m.average)).collect();
-    let pap: Vec<(String, BTreeMap<String, f64>, f64)> =
-        r.paper.iter().map(|m| (m.name.clone(), m.success_pct.clone(), m.average)).collect();
-    crate::report::figure::success_bars(&r.tasks, &sim, &pap, &out.join(format!("{stem}.png")))
 }
 
 /// `DIR/index.md` of a `--record DIR` run: the provenance, then one row per episode with its

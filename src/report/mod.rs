@@ -17,7 +17,9 @@ pub mod reaching;
 pub mod readings;
 mod rerender;
 pub mod stats;
+mod table;
 
 pub use document::*;
 pub use provenance::*;
 pub use rerender::*;
+pub use table::BenchReport;

@@ -13,7 +13,7 @@ use crate::estimate::Summary;
 use crate::report::document::{per_ring, Parts};
 use crate::report::paper::{self, Named};
 use crate::report::stats::{compare_noninferior, compare_values, sample_sd, Pair};
-use crate::report::{fmt1, Document, Finding, Provenance, Table, TestPoses};
+use crate::report::{fmt1, BenchReport, Document, Finding, Provenance, Table, TestPoses};
 use crate::tasks::poses;
 
 /// Mean / min / max.
@@ -115,23 +115,34 @@ pub struct ReachingReport {
     pub episodes: Vec<Episode>,
 }
 
-impl ReachingReport {
-    /// Checks the file against itself before it is rendered: its episodes complete (every
-    /// object, seed and method holds `poses_per_object`), and every row of the table recomputed
-    /// from them equal to the stored one. A file that fails is refused, not rendered.
-    pub fn check(&self) -> Result<()> {
-        let names: Vec<String> = self.methods.iter().map(|r| r.name.clone()).collect();
-        crate::report::document::check_cells(
-            "reaching result",
-            &self.objects,
-            &self.seeds,
-            &names,
-            self.poses_per_object,
-            self.episodes.iter().map(|e| (e.object.as_str(), e.seed, e.method.as_str())),
-        )?;
-        let again = table(&self.episodes, &self.objects, &names, &self.seeds);
+impl BenchReport for ReachingReport {
+    const WHAT: &'static str = "reaching result";
+    const FIGURE_LINK: Option<&'static str> = None;
+
+    fn scenes(&self) -> &[String] {
+        &self.objects
+    }
+
+    fn seeds(&self) -> &[u64] {
+        &self.seeds
+    }
+
+    fn poses(&self) -> usize {
+        self.poses_per_object
+    }
+
+    fn row_names(&self) -> Vec<String> {
+        self.methods.iter().map(|r| r.name.clone()).collect()
+    }
+
+    fn cells(&self) -> Vec<(&str, u64, &str)> {
+        self.episodes.iter().map(|e| (e.object.as_str(), e.seed, e.method.as_str())).collect()
+    }
+
+    fn disagreement(&self) -> Option<String> {
         use crate::report::document::same_number as same;
-        for (a, b) in again.iter().zip(&self.methods) {
+        let again = table(&self.episodes, &self.objects, &self.row_names(), &self.seeds);
+        again.iter().zip(&self.methods).find_map(|(a, b)| {
             let pairs = [
                 (a.pos_mm.mean, b.pos_mm.mean, "position mean"),
                 (a.pos_mm.min, b.pos_mm.min, "position min"),
@@ -139,15 +150,47 @@ impl ReachingReport {
                 (a.ori_deg.mean, b.ori_deg.mean, "orientation mean"),
                 (a.hpos_mm.mean, b.hpos_mm.mean, "horizontal position mean"),
             ];
-            if let Some((x, y, what)) = pairs.iter().find(|(x, y, _)| !same(*x, *y)) {
-                return Err(crate::error::Error::Invalid(format!(
-                    "reaching result: {}'s {what} is {y} in the file but {x} from its episodes; the file does not agree \
-                     with itself",
-                    b.name
-                )));
-            }
-        }
-        Ok(())
+            pairs
+                .iter()
+                .find(|(x, y, _)| !same(*x, *y))
+                .map(|(x, y, what)| format!("{}'s {what} is {y} in the file but {x} from its episodes", b.name))
+        })
+    }
+
+    fn document(&self) -> Result<Document> {
+        document(self)
+    }
+
+    fn figure(&self, path: &Path) -> Result<()> {
+        let bars =
+            |value: &dyn Fn(&Episode) -> f64, mean: &dyn Fn(&MethodRow) -> f64, paper: &dyn Fn(&PaperRow) -> f64| {
+                self.methods
+                    .iter()
+                    .map(|m| {
+                        // Each object's mean over its poses (and seeds): the whisker spans them.
+                        let per: Vec<f64> = self
+                            .objects
+                            .iter()
+                            .filter_map(|o| {
+                                let v: Vec<f64> = self
+                                    .episodes
+                                    .iter()
+                                    .filter(|e| &e.object == o && e.method == m.name)
+                                    .map(value)
+                                    .collect();
+                                (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
+                            })
+                            .collect();
+                        let lo = per.iter().copied().fold(f64::INFINITY, f64::min);
+                        let hi = per.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                        let p = self.paper.iter().find(|p| p.name == m.name).map(paper);
+                        (m.name.clone(), (mean(m), lo, hi), p)
+                    })
+                    .collect::<Vec<_>>()
+            };
+        let pos = bars(&|e| e.pos_mm, &|m| m.pos_mm.mean, &|p| p.pos_mm.mean);
+        let ori = bars(&|e| e.ori_deg, &|m| m.ori_deg.mean, &|p| p.ori_deg.mean);
+        crate::report::figure::error_bars(&pos, &ori, path)
     }
 }
 
@@ -546,36 +589,4 @@ fn document(r: &ReachingReport) -> Result<Document> {
         episodes,
         json: serde_json::to_value(r).map_err(|e| crate::Error::Invalid(format!("encoding the report: {e}")))?,
     })
-}
-
-/// Writes STEM.{md,csv,tex,json} and the figure STEM.png into `out` (`stem`: reaching, or
-/// reaching-thorough).
-pub fn write(r: &ReachingReport, out: &Path, stem: &str) -> Result<()> {
-    let mut doc = document(r)?;
-    doc.stem = stem.to_string();
-    doc.write(out)?;
-    let bars = |value: &dyn Fn(&Episode) -> f64, mean: &dyn Fn(&MethodRow) -> f64, paper: &dyn Fn(&PaperRow) -> f64| {
-        r.methods
-            .iter()
-            .map(|m| {
-                // Each object's mean over its poses (and seeds): the whisker spans them.
-                let per: Vec<f64> = r
-                    .objects
-                    .iter()
-                    .filter_map(|o| {
-                        let v: Vec<f64> =
-                            r.episodes.iter().filter(|e| &e.object == o && e.method == m.name).map(value).collect();
-                        (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64)
-                    })
-                    .collect();
-                let lo = per.iter().copied().fold(f64::INFINITY, f64::min);
-                let hi = per.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-                let p = r.paper.iter().find(|p| p.name == m.name).map(paper);
-                (m.name.clone(), (mean(m), lo, hi), p)
-            })
-            .collect::<Vec<_>>()
-    };
-    let pos = bars(&|e| e.pos_mm, &|m| m.pos_mm.mean, &|p| p.pos_mm.mean);
-    let ori = bars(&|e| e.ori_deg, &|m| m.ori_deg.mean, &|p| p.ori_deg.mean);
-    crate::report::figure::error_bars(&pos, &ori, &out.join(format!("{stem}.png")))
 }

@@ -3,7 +3,7 @@
 
 use std::path::Path;
 
-use super::{ablation, imitation, reaching, Rendered};
+use super::{ablation, imitation, reaching, BenchReport, Rendered};
 use crate::error::{Error, Result};
 
 /// Which bench wrote a result file, from its provenance's command line.
@@ -79,17 +79,8 @@ pub fn rerender(json: &Path, out: &Path, rendered: Rendered) -> Result<(ResultKi
     value["provenance"]["rendered"] =
         serde_json::to_value(&rendered).map_err(|e| Error::Invalid(format!("encoding the rendering: {e}")))?;
     match kind {
-        ResultKind::Imitation => {
-            let r: imitation::ImitationReport =
-                serde_json::from_value(value).map_err(|e| decode("bench imitation", e))?;
-            r.check().map_err(|e| Error::Invalid(format!("{}: {e}", json.display())))?;
-            imitation::write(&r, out, &stem)?
-        }
-        ResultKind::Reaching => {
-            let r: reaching::ReachingReport = serde_json::from_value(value).map_err(|e| decode("bench reaching", e))?;
-            r.check().map_err(|e| Error::Invalid(format!("{}: {e}", json.display())))?;
-            reaching::write(&r, out, &stem)?
-        }
+        ResultKind::Imitation => again::<imitation::ImitationReport>(value, json, out, &stem, "bench imitation")?,
+        ResultKind::Reaching => again::<reaching::ReachingReport>(value, json, out, &stem, "bench reaching")?,
         ResultKind::Equivalence => {
             let e: super::equivalence::Equivalence =
                 serde_json::from_value(value).map_err(|e| decode("equivalence", e))?;
@@ -104,6 +95,18 @@ pub fn rerender(json: &Path, out: &Path, rendered: Rendered) -> Result<(ResultKi
         }
     }
     Ok((kind, stem))
+}
+
+/// A table's result decoded, checked against itself and written again.
+fn again<R: BenchReport>(value: serde_json::Value, json: &Path, out: &Path, stem: &str, what: &str) -> Result<()> {
+    let r: R = serde_json::from_value(value).map_err(|e| {
+        Error::Invalid(format!(
+            "{} does not read as a {what} result ({e}); it was written by a c2f too different from this one",
+            json.display()
+        ))
+    })?;
+    r.check().map_err(|e| Error::Invalid(format!("{}: {e}", json.display())))?;
+    r.write(out, stem)
 }
 
 #[cfg(test)]
