@@ -206,3 +206,55 @@ pub fn run<B: Bench>(
     out.stages = vec![("collect".into(), t_collect), ("train".into(), t_train), ("evaluate".into(), t_eval)];
     Ok(Some(out))
 }
+
+/// How a run's test poses came to be, the same for every bench: the reading they were drawn
+/// under, what each scene's draw replaced, D's coverage of their first views, and the task space
+/// (its centre defines the report's rings). Built once per run by [`TestSet::of`].
+#[derive(Debug, Clone)]
+pub struct TestSet {
+    /// Where the poses were drawn from.
+    pub pose_range: crate::tasks::poses::PoseRange,
+    /// Per scene (in order): the redrawn (impossible) poses by reason.
+    pub redrawn: Vec<Vec<(String, usize)>>,
+    /// Per scene: draws replaced because the object stuck out of the task space.
+    pub outside: Vec<usize>,
+    /// Per scene: test first views outside D's support ([`crate::bench::approach::uncovered`]).
+    pub uncovered: Vec<usize>,
+    /// The task space the poses were drawn over.
+    pub task_space: crate::sim::settings::TaskSpace,
+    /// D's start sampling.
+    pub d_start: crate::learn::collect::DStart,
+}
+
+impl TestSet {
+    /// The test set of scenes `drawn` (each setup with its drawn poses), under `cfg`.
+    pub fn of<'a>(
+        cfg: &Config,
+        pose_range: crate::tasks::poses::PoseRange,
+        drawn: impl Iterator<Item = (&'a dyn Setup, &'a crate::tasks::poses::DrawnPoses)>,
+    ) -> TestSet {
+        let mut t = TestSet {
+            pose_range,
+            redrawn: Vec::new(),
+            outside: Vec::new(),
+            uncovered: Vec::new(),
+            task_space: cfg.task_space.clone(),
+            d_start: cfg.collect.d_start,
+        };
+        for (setup, d) in drawn {
+            t.redrawn.push(d.redrawn.clone());
+            t.outside.push(d.outside);
+            t.uncovered.push(crate::bench::approach::uncovered(&cfg.collect, &cfg.task_space, setup, &d.poses));
+        }
+        t
+    }
+
+    /// What a report says of them, for `scenes` (in order) with `poses` each.
+    pub fn report(&self, scenes: &[String], poses: usize) -> crate::report::TestPoses {
+        crate::report::TestPoses::new(self.pose_range, scenes, &self.redrawn, &self.outside).with_coverage(
+            self.d_start.name(),
+            &self.uncovered,
+            poses,
+        )
+    }
+}

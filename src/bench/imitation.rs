@@ -225,18 +225,8 @@ pub struct ImitationRun {
     pub networks: Vec<NetErrors>,
     /// Every rollout: task by task, seed by seed, pose by pose, method by method.
     pub episodes: Vec<Episode>,
-    /// Where the poses were drawn from, and each task's redrawn (impossible) poses.
-    pub pose_range: PoseRange,
-    /// Per task (in order): the redrawn poses by reason.
-    pub redrawn: Vec<Vec<(String, usize)>>,
-    /// Per task: draws replaced because the fixture stuck out of the task space.
-    pub outside: Vec<usize>,
-    /// Per task: test first views outside D's support ([`crate::bench::approach::uncovered`]).
-    pub uncovered: Vec<usize>,
-    /// The task space the poses were drawn over (its centre defines the rings).
-    pub task_space: crate::sim::settings::TaskSpace,
-    /// D's start sampling.
-    pub d_start: crate::learn::collect::DStart,
+    /// How the test poses were drawn, per task.
+    pub test: crate::bench::engine::TestSet,
     /// Wall time per stage (collect, train, evaluate), s.
     pub stages: Vec<(String, f64)>,
 }
@@ -402,15 +392,11 @@ pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) 
     Ok(Some(ImitationRun {
         tasks: prepared.iter().map(|(s, _)| s.task.name().to_string()).collect(),
         poses: opts.poses,
-        pose_range: opts.pose_range,
-        redrawn: prepared.iter().map(|(_, d)| d.redrawn.clone()).collect(),
-        outside: prepared.iter().map(|(_, d)| d.outside).collect(),
-        uncovered: prepared
-            .iter()
-            .map(|(s, d)| crate::bench::approach::uncovered(&cfg.collect, &cfg.task_space, s, &d.poses))
-            .collect(),
-        task_space: cfg.task_space.clone(),
-        d_start: cfg.collect.d_start,
+        test: crate::bench::engine::TestSet::of(
+            cfg,
+            opts.pose_range,
+            prepared.iter().map(|(s, d)| (s as &dyn crate::tasks::setup::Setup, d)),
+        ),
         seed: opts.seed,
         seeds: opts.seeds.0.clone(),
         methods,

@@ -114,18 +114,8 @@ pub struct ReachingRun {
     pub object_info: Vec<ObjectInfo>,
     /// Every approach: object by object, seed by seed, pose by pose, method by method.
     pub episodes: Vec<Episode>,
-    /// Where the poses were drawn from.
-    pub pose_range: PoseRange,
-    /// Per object (in order): the redrawn (impossible) poses by reason.
-    pub redrawn: Vec<Vec<(String, usize)>>,
-    /// Per object: draws replaced because the object stuck out of the task space.
-    pub outside: Vec<usize>,
-    /// Per object: test first views outside D's support ([`crate::bench::approach::uncovered`]).
-    pub uncovered: Vec<usize>,
-    /// The task space the poses were drawn over (its centre defines the rings).
-    pub task_space: crate::sim::settings::TaskSpace,
-    /// D's start sampling.
-    pub d_start: crate::learn::collect::DStart,
+    /// How the test poses were drawn, per object.
+    pub test: crate::bench::engine::TestSet,
     /// Wall time per stage (collect, train, evaluate), s.
     pub stages: Vec<(String, f64)>,
 }
@@ -288,15 +278,11 @@ pub fn run(cfg: &Config, opts: &ReachingOptions, cache: &Cache, hooks: &Hooks) -
     Ok(Some(ReachingRun {
         objects: setups.iter().map(|p| p.setup.name()).collect(),
         poses: opts.poses,
-        pose_range: opts.pose_range,
-        redrawn: setups.iter().map(|p| p.drawn.redrawn.clone()).collect(),
-        outside: setups.iter().map(|p| p.drawn.outside).collect(),
-        uncovered: setups
-            .iter()
-            .map(|p| crate::bench::approach::uncovered(&cfg.collect, &cfg.task_space, &p.setup, &p.drawn.poses))
-            .collect(),
-        task_space: cfg.task_space.clone(),
-        d_start: cfg.collect.d_start,
+        test: crate::bench::engine::TestSet::of(
+            cfg,
+            opts.pose_range,
+            setups.iter().map(|p| (&p.setup as &dyn crate::tasks::setup::Setup, &p.drawn)),
+        ),
         seed: opts.seed,
         seeds: opts.seeds.0.clone(),
         methods,

@@ -204,7 +204,7 @@ fn summarise(l: &LevelRun, base: &LevelRun, is_base: bool, objects: &[String], s
         methods,
         against_base,
         at_h,
-        uncovered: (l.run.uncovered.iter().sum(), l.run.poses * l.run.objects.len()),
+        uncovered: (l.run.test.uncovered.iter().sum(), l.run.poses * l.run.objects.len()),
         train_s: l.run.stages.iter().filter(|(s, _)| s != "evaluate").map(|(_, t)| t).sum(),
     }
 }
@@ -258,7 +258,7 @@ pub fn report(
         }
         factors.push(FactorSummary { name: fr.factor.name.to_string(), what: fr.factor.what.to_string(), levels });
     }
-    let pose_range = runs.first().and_then(|f| f.levels.first()).map(|l| l.run.pose_range);
+    let pose_range = runs.first().and_then(|f| f.levels.first()).map(|l| l.run.test.pose_range);
     AblationReport {
         provenance,
         objects: objects.to_vec(),

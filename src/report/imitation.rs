@@ -193,7 +193,7 @@ fn success_pairs(run: &ImitationRun, a: &str, b: &str) -> Vec<(usize, Pair)> {
         .filter_map(|e| {
             let other = *bs.get(&key(e))?;
             Some((
-                ring_of(&run.task_space, e),
+                ring_of(&run.test.task_space, e),
                 Pair {
                     stratum: tasks.iter().position(|t| *t == e.task)?,
                     seed: seeds.iter().position(|s| *s == e.seed)?,
@@ -232,7 +232,7 @@ fn correction_pairs(run: &ImitationRun, method: &str) -> Vec<(usize, Pair)> {
         .filter(|e| e.method == method)
         .filter_map(|e| {
             Some((
-                ring_of(&run.task_space, e),
+                ring_of(&run.test.task_space, e),
                 Pair {
                     stratum: run.tasks.iter().position(|t| *t == e.task)?,
                     seed: run.seeds.iter().position(|s| *s == e.seed)?,
@@ -364,11 +364,7 @@ pub fn report(run: &ImitationRun, provenance: Provenance) -> Result<ImitationRep
         provenance,
         tasks: run.tasks.clone(),
         poses_per_task: run.poses,
-        test_poses: TestPoses::new(run.pose_range, &run.tasks, &run.redrawn, &run.outside).with_coverage(
-            run.d_start.name(),
-            &run.uncovered,
-            run.poses,
-        ),
+        test_poses: run.test.report(&run.tasks, run.poses),
         seeds: run.seeds.clone(),
         methods: rows,
         paper,

@@ -247,7 +247,7 @@ fn value_pairs(run: &ReachingRun, a: &str, b: &str, value: fn(&Episode) -> f64) 
         .iter()
         .filter(|e| e.method == a)
         .filter_map(|e| {
-            let ring = poses::ring(poses::offset(&run.task_space, e.object_pose[0], e.object_pose[1]));
+            let ring = poses::ring(poses::offset(&run.test.task_space, e.object_pose[0], e.object_pose[1]));
             Some((
                 ring,
                 Pair {
@@ -424,11 +424,7 @@ pub fn report(run: &ReachingRun, provenance: Provenance) -> Result<ReachingRepor
         provenance,
         objects: run.objects.clone(),
         poses_per_object: run.poses,
-        test_poses: TestPoses::new(run.pose_range, &run.objects, &run.redrawn, &run.outside).with_coverage(
-            run.d_start.name(),
-            &run.uncovered,
-            run.poses,
-        ),
+        test_poses: run.test.report(&run.objects, run.poses),
         seeds: run.seeds.clone(),
         methods: rows,
         paper,
