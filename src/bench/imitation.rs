@@ -35,7 +35,7 @@ use crate::sim::pose::{reach_error, xyz_yaw};
 use crate::sim::Camera;
 use crate::tasks::demo::Demo;
 use crate::tasks::env::{ObjectPose, TaskEnv};
-use crate::tasks::episode::{check_demo, finish_episode, sample_object_poses, EpisodeOptions, PoseChecks};
+use crate::tasks::episode::{check_demo, finish_episode, sample_object_poses_with, EpisodeOptions, PoseChecks};
 use crate::tasks::poses::{DrawnPoses, PoseRange};
 use crate::tasks::setup::{Setup, TaskSetup};
 
@@ -243,7 +243,7 @@ fn val_mm_deg(t: &Trained) -> [f64; 3] {
 
 /// Checks the selection and loads and checks every task's demo (against its scene, the arm's
 /// speed limits) and draws its test poses before any work starts.
-fn prepare(cfg: &Config, opts: &ImitationOptions) -> Result<Vec<(TaskSetup, DrawnPoses)>> {
+fn prepare(cfg: &Config, opts: &ImitationOptions, hooks: &Hooks) -> Result<Vec<(TaskSetup, DrawnPoses)>> {
     if opts.poses == 0 {
         return Err(Error::Invalid("--poses must be at least 1".into()));
     }
@@ -265,10 +265,14 @@ fn prepare(cfg: &Config, opts: &ImitationOptions) -> Result<Vec<(TaskSetup, Draw
         check_demo(&mut env, &demo)?;
         checked.push((TaskSetup::new(task, demo, &demo_path), env));
     }
+    // Each kept pose cost an Oracle episode: reported as progress (10000 poses take minutes).
+    (hooks.stage)(&format!("test poses ({} per task, each checked by an Oracle episode)", opts.poses));
+    let (kept, total) = (std::sync::atomic::AtomicUsize::new(0), opts.poses * checked.len());
+    let tick = || (hooks.episode)(kept.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1, total);
     checked
         .into_par_iter()
         .map(|(setup, mut env)| {
-            let poses = sample_object_poses(
+            let poses = sample_object_poses_with(
                 &mut env,
                 &setup.demo,
                 &cfg.task_space,
@@ -276,6 +280,7 @@ fn prepare(cfg: &Config, opts: &ImitationOptions) -> Result<Vec<(TaskSetup, Draw
                 opts.seed,
                 opts.pose_range,
                 PoseChecks::Oracle,
+                &tick,
             )?;
             Ok((setup, poses))
         })
@@ -384,7 +389,7 @@ impl Bench for Imitation<'_> {
 /// built or read from `cache`. Returns the measurements, or `None` for a shard (its units are in
 /// the cache; a run without `--shard` or `c2f merge` writes the tables).
 pub fn run(cfg: &Config, opts: &ImitationOptions, cache: &Cache, hooks: &Hooks) -> Result<Option<ImitationRun>> {
-    let prepared = prepare(cfg, opts)?;
+    let prepared = prepare(cfg, opts, hooks)?;
     let methods = if opts.methods.is_empty() { ImMethod::all() } else { opts.methods.clone() };
     let bench = Imitation { cfg, opts, cache, code: Code::built(), prepared, methods };
     let Some(ran) = engine::run(&bench, cfg, cache, &opts.seeds.0, opts.shard, hooks)? else { return Ok(None) };
@@ -481,4 +486,37 @@ fn run_one(run: &EpisodeRun, obs: &mut dyn EpisodeObserver, env: &mut TaskEnv, c
         approach_steps: a.steps,
         before_correction,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn drawing_the_test_poses_reports_progress_per_kept_pose() {
+        // Each kept pose costs an Oracle episode, so 10000 of them take minutes: without a beat
+        // the stall watchdog would stop a healthy run, and the user would see nothing move.
+        let opts = ImitationOptions {
+            tasks: vec!["lid".into()],
+            poses: 3,
+            seed: 0,
+            seeds: Seeds(vec![0]),
+            methods: vec![],
+            demos: crate::paths::data("assets/demos"),
+            record: None,
+            shard: None,
+            pose_range: PoseRange::Inside,
+        };
+        let (stages, ticks) = (std::sync::Mutex::new(Vec::new()), std::sync::Mutex::new(Vec::new()));
+        let hooks = Hooks {
+            stage: &|s| stages.lock().unwrap().push(s.to_string()),
+            episode: &|d, n| ticks.lock().unwrap().push((d, n)),
+            collect: &|_, _| {},
+            epoch: &|_, _, _, _| {},
+        };
+        let prepared = prepare(&Config::default(), &opts, &hooks).unwrap();
+        assert_eq!(prepared[0].1.poses.len(), 3);
+        assert!(stages.lock().unwrap().iter().any(|s| s.starts_with("test poses")), "{:?}", stages.lock().unwrap());
+        assert_eq!(*ticks.lock().unwrap(), vec![(1, 3), (2, 3), (3, 3)]);
+    }
 }

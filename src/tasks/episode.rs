@@ -219,6 +219,23 @@ pub fn sample_object_poses(
     range: PoseRange,
     checks: PoseChecks,
 ) -> Result<DrawnPoses> {
+    sample_object_poses_with(env, demo, ts, n, seed, range, checks, &|| {})
+}
+
+/// [`sample_object_poses`], calling `on_pose` after each pose it keeps (the benches' progress:
+/// with [`PoseChecks::Oracle`] every candidate costs an episode, so thousands of poses take
+/// minutes, and a run must show that it is moving).
+#[allow(clippy::too_many_arguments)]
+pub fn sample_object_poses_with(
+    env: &mut TaskEnv,
+    demo: &Demo,
+    ts: &TaskSpace,
+    n: usize,
+    seed: u64,
+    range: PoseRange,
+    checks: PoseChecks,
+    on_pose: &(dyn Fn() + Sync),
+) -> Result<DrawnPoses> {
     let (name, footprint) = (env.task().name().to_string(), env.task().spec().footprint);
     let outline = env.fixture_outline();
     let mut rng = crate::tasks::poses::rng_for(seed, &name);
@@ -233,6 +250,7 @@ pub fn sample_object_poses(
         if checks == PoseChecks::Oracle && !run_episode(env, demo, p, &EpisodeStart::Oracle, &opts)?.success {
             return Ok(Some(ORACLE_FAILS.into()));
         }
+        on_pose();
         Ok(None)
     })
 }
