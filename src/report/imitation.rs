@@ -270,8 +270,15 @@ fn correction_lowers(run: &ImitationRun, method: &str) -> Parts {
 pub fn findings(rows: &[MethodRow], paper: &[PaperRow], run: &ImitationRun) -> Vec<Finding> {
     let avg = |n: &str| rows.iter().find(|r| r.name == n).map(|r| r.average);
     let pav = |n: &str| paper.iter().find(|r| r.name == n).map(|r| fmt1(r.average)).unwrap_or_else(|| "–".into());
-    let (vs_n, vsc_n, fi_n, fic_n) =
-        ("Visual Servoing", "Visual Servoing + Correction", "Filtering", "Filtering + Correction");
+    // The rows by their registry constants, never by display strings: a renamed row keeps its findings.
+    let [vs_n, vsc_n, fi_n, fic_n] = [
+        ImMethod::VisualServoing,
+        ImMethod::VisualServoingCorrection,
+        ImMethod::Filtering,
+        ImMethod::FilteringCorrection,
+    ]
+    .map(ImMethod::name);
+    let (vs_n, vsc_n, fi_n, fic_n) = (vs_n.as_str(), vsc_n.as_str(), fi_n.as_str(), fic_n.as_str());
     let (pvs, pvsc, pfi, pfic) = (pav(vs_n), pav(vsc_n), pav(fi_n), pav(fic_n));
     let mut out = Vec::new();
     let (Some(vs), Some(vsc), Some(fi), Some(fic)) = (avg(vs_n), avg(vsc_n), avg(fi_n), avg(fic_n)) else { return out };

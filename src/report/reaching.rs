@@ -305,11 +305,17 @@ pub fn findings(rows: &[MethodRow], paper: &[PaperRow], run: &ReachingRun) -> Ve
     let p2 = |n: &str| pp(n).map(|(p, o)| format!("{p:.1}/{o:.1}")).unwrap_or_else(|| "–".into());
     let p1 = |n: &str| pp(n).map(|(p, _)| format!("{p:.1}")).unwrap_or_else(|| "–".into());
     let finding = |claim: &str, evidence: String, parts: Vec<Parts>| Finding::from_parts(claim, evidence, parts);
-    if let (Some(vs), Some(bp), Some(fp)) = (get("Visual Servoing"), get("Batch (Prior)"), get("Filtering (Prior)")) {
+    // The methods by their registry constants, never by display strings: a renamed method keeps
+    // its findings. Each family in the order Prior, Dropout, Predicted.
+    use crate::estimate::Method as M;
+    let (vs_n, bp_n, fp_n) = (M::VisualServoing.name(), M::BatchPrior.name(), M::FilteringPrior.name());
+    let batch = [M::BatchPrior, M::BatchDropout, M::BatchPredicted].map(M::name);
+    let filtering = [M::FilteringPrior, M::FilteringDropout, M::FilteringPredicted].map(M::name);
+    if let (Some(vs), Some(bp), Some(fp)) = (get(vs_n), get(bp_n), get(fp_n)) {
         let mut parts = Vec::new();
-        for m in ["Batch (Prior)", "Filtering (Prior)"] {
+        for m in [bp_n, fp_n] {
             for pos in [true, false] {
-                parts.push(compare(run, "Visual Servoing", m, pos, Claim::Lower));
+                parts.push(compare(run, vs_n, m, pos, Claim::Lower));
             }
         }
         out.push(finding(
@@ -322,24 +328,21 @@ pub fn findings(rows: &[MethodRow], paper: &[PaperRow], run: &ReachingRun) -> Ve
                 bp.1,
                 fp.0,
                 fp.1,
-                p2("Visual Servoing"),
-                p2("Batch (Prior)"),
-                p2("Filtering (Prior)")
+                p2(vs_n),
+                p2(bp_n),
+                p2(fp_n)
             ),
             parts,
         ));
     }
-    let fam = |f: &str| -> Option<[(f64, f64); 3]> {
-        Some([get(&format!("{f} (Prior)"))?, get(&format!("{f} (Dropout)"))?, get(&format!("{f} (Predicted)"))?])
-    };
-    if let (Some(b), Some(f)) = (fam("Batch"), fam("Filtering")) {
-        let u = ["Prior", "Dropout", "Predicted"];
-        let pb: Vec<String> = u.iter().map(|x| p1(&format!("Batch ({x})"))).collect();
-        let pf: Vec<String> = u.iter().map(|x| p1(&format!("Filtering ({x})"))).collect();
+    let fam = |f: &[&str; 3]| -> Option<[(f64, f64); 3]> { Some([get(f[0])?, get(f[1])?, get(f[2])?]) };
+    if let (Some(b), Some(f)) = (fam(&batch), fam(&filtering)) {
+        let pb: Vec<String> = batch.iter().map(|n| p1(n)).collect();
+        let pf: Vec<String> = filtering.iter().map(|n| p1(n)).collect();
         let mut parts = Vec::new();
-        for fam in ["Batch", "Filtering"] {
-            for other in ["Dropout", "Predicted"] {
-                parts.push(compare(run, &format!("{fam} ({other})"), &format!("{fam} (Prior)"), true, Claim::Lower));
+        for fam in [&batch, &filtering] {
+            for other in &fam[1..] {
+                parts.push(compare(run, other, fam[0], true, Claim::Lower));
             }
         }
         out.push(finding(
@@ -358,17 +361,13 @@ pub fn findings(rows: &[MethodRow], paper: &[PaperRow], run: &ReachingRun) -> Ve
             parts,
         ));
         let diff = (0..3).map(|i| f[i].0 - b[i].0).sum::<f64>() / 3.0;
-        let pd: Vec<String> = u
-            .iter()
-            .map(|x| match (pp(&format!("Filtering ({x})")), pp(&format!("Batch ({x})"))) {
+        let pd: Vec<String> = (0..3)
+            .map(|i| match (pp(filtering[i]), pp(batch[i])) {
                 (Some(a), Some(b)) => format!("{:+.1}", a.0 - b.0),
                 _ => "–".into(),
             })
             .collect();
-        let parts = u
-            .iter()
-            .map(|x| compare(run, &format!("Batch ({x})"), &format!("Filtering ({x})"), true, Claim::AtMost(0.1)))
-            .collect();
+        let parts = (0..3).map(|i| compare(run, batch[i], filtering[i], true, Claim::AtMost(0.1))).collect();
         out.push(finding(
             "Filtering is at least as good as Batch (mean position error, within 0.1 mm, for each uncertainty)",
             format!(
@@ -386,9 +385,9 @@ pub fn findings(rows: &[MethodRow], paper: &[PaperRow], run: &ReachingRun) -> Ve
     // Filtering (Prior), the paper's two poles, with the same paired tests.
     for r in rows {
         let own = crate::estimate::Method::from_name(&r.name).is_ok_and(|m| !m.spec().paper);
-        let (Some(vs), Some(fp), true) = (get("Visual Servoing"), get("Filtering (Prior)"), own) else { continue };
+        let (Some(vs), Some(fp), true) = (get(vs_n), get(fp_n), own) else { continue };
         let mut parts = Vec::new();
-        for a in ["Visual Servoing", "Filtering (Prior)"] {
+        for a in [vs_n, fp_n] {
             for pos in [true, false] {
                 parts.push(compare(run, a, &r.name, pos, Claim::Lower));
             }
