@@ -79,8 +79,10 @@ pub fn rerender(json: &Path, out: &Path, rendered: Rendered) -> Result<(ResultKi
     value["provenance"]["rendered"] =
         serde_json::to_value(&rendered).map_err(|e| Error::Invalid(format!("encoding the rendering: {e}")))?;
     match kind {
-        ResultKind::Imitation => again::<imitation::ImitationReport>(value, json, out, &stem, "bench imitation")?,
-        ResultKind::Reaching => again::<reaching::ReachingReport>(value, json, out, &stem, "bench reaching")?,
+        ResultKind::Imitation => {
+            again::<imitation::ImitationReport>(value, json, out, &stem, "bench imitation", &decode)?
+        }
+        ResultKind::Reaching => again::<reaching::ReachingReport>(value, json, out, &stem, "bench reaching", &decode)?,
         ResultKind::Equivalence => {
             let e: super::equivalence::Equivalence =
                 serde_json::from_value(value).map_err(|e| decode("equivalence", e))?;
@@ -97,14 +99,17 @@ pub fn rerender(json: &Path, out: &Path, rendered: Rendered) -> Result<(ResultKi
     Ok((kind, stem))
 }
 
-/// A table's result decoded, checked against itself and written again.
-fn again<R: BenchReport>(value: serde_json::Value, json: &Path, out: &Path, stem: &str, what: &str) -> Result<()> {
-    let r: R = serde_json::from_value(value).map_err(|e| {
-        Error::Invalid(format!(
-            "{} does not read as a {what} result ({e}); it was written by a c2f too different from this one",
-            json.display()
-        ))
-    })?;
+/// A table's result decoded (errors worded by `decode`, as for every kind), checked against itself
+/// and written again.
+fn again<R: BenchReport>(
+    value: serde_json::Value,
+    json: &Path,
+    out: &Path,
+    stem: &str,
+    what: &str,
+    decode: &dyn Fn(&str, serde_json::Error) -> Error,
+) -> Result<()> {
+    let r: R = serde_json::from_value(value).map_err(|e| decode(what, e))?;
     r.check().map_err(|e| Error::Invalid(format!("{}: {e}", json.display())))?;
     r.write(out, stem)
 }
