@@ -216,6 +216,27 @@ pub struct LevelRun {
     pub run: ReachingRun,
     /// For E's size: f and g at h per object and seed.
     pub at_h: Vec<(String, u64, AtH)>,
+    /// What the level's datasets and networks cost to build, s (collect, train): their
+    /// manifests' build times, summed over the distinct units the level used, built here or read
+    /// back, so a level's cold cost is known however much of it the cache already held.
+    pub cold_s: (f64, f64),
+}
+
+/// The (collect, train) build seconds of the distinct dataset and network units in `events`.
+pub(crate) fn cold_cost(events: &[crate::cache::Event]) -> (f64, f64) {
+    let mut seen = std::collections::BTreeSet::new();
+    let (mut collect, mut train) = (0.0, 0.0);
+    for e in events {
+        if !seen.insert(e.id.to_string()) {
+            continue;
+        }
+        match e.id.kind.as_str() {
+            "datasets" => collect += e.build_seconds,
+            "nets" => train += e.build_seconds,
+            _ => {}
+        }
+    }
+    (collect, train)
 }
 
 /// A factor's runs.
@@ -249,6 +270,7 @@ pub fn run(base: &Config, opts: &AblationOptions, cache: &Cache, hooks: &Hooks) 
         let mut levels = Vec::new();
         for level in &factor.levels {
             (hooks.stage)(&format!("ablation {}: {}", factor.name, level.label));
+            let before = cache.events().len();
             let ro = ReachingOptions {
                 objects: opts.objects.clone(),
                 object_files: vec![],
@@ -278,7 +300,8 @@ pub fn run(base: &Config, opts: &AblationOptions, cache: &Cache, hooks: &Hooks) 
                     }
                 }
             }
-            levels.push(LevelRun { level: level.clone(), run, at_h: hs });
+            let cold_s = cold_cost(&cache.events()[before..]);
+            levels.push(LevelRun { level: level.clone(), run, at_h: hs, cold_s });
         }
         out.push(FactorRun { factor, levels });
     }

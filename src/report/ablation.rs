@@ -58,6 +58,10 @@ pub struct LevelSummary {
     pub at_h: Option<([f64; 3], [f64; 3])>,
     /// Collection and training time of the level's new units, s.
     pub train_s: f64,
+    /// What the level's datasets and networks cost to build (collect, train), s, built here or
+    /// read back (absent in older runs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cold_s: Option<(f64, f64)>,
     /// Test first views outside D's support, of all test poses (0 of 0 for older runs).
     #[serde(default, skip_serializing_if = "no_poses")]
     pub uncovered: (usize, usize),
@@ -206,6 +210,7 @@ fn summarise(l: &LevelRun, base: &LevelRun, is_base: bool, objects: &[String], s
         at_h,
         uncovered: (l.run.test.uncovered.iter().sum(), l.run.poses * l.run.objects.len()),
         train_s: l.run.stages.iter().filter(|(s, _)| s != "evaluate").map(|(_, t)| t).sum(),
+        cold_s: Some(l.cold_s),
     }
 }
 
@@ -281,7 +286,9 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
          sign-flip p. f val: f's validation RMS x mm, y mm, yaw °; f at h, g at h (factors that change g): each network's \
          RMS x mm, y mm, yaw ° on the at-h check's 100 held-out views at the bottleneck height; built here: the \
          collection and training this run did for the level (0 where its datasets and networks were read back from \
-         the cache, as the base level's are after its first factor). Test poses: {} (`--pose-range {}`). \
+         the cache, as the base level's are after its first factor); cold cost (newer runs): what the level's datasets and \
+         networks took to build, from their manifests whether built here or read back, summed over units (so units \
+         built side by side each count). Test poses: {} (`--pose-range {}`). \
          `c2f bench ablation --full` adds the costly levels.\n\n",
         r.objects.len(),
         r.objects.join(", "),
@@ -299,6 +306,11 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
                 s.push_str(&format!("  - {}\n", comparison_text(c)));
             }
         }
+        if let Some(text) =
+            r.factors.iter().find(|f| f.name == "d-size").and_then(|d| against_paper(d, &r.findings, &r.objects))
+        {
+            s.push_str(&format!("- **Against the paper** — {text}\n"));
+        }
         s.push_str(&format!("\n![data efficiency]({stem}.png)\n\n"));
     }
     for f in &r.factors {
@@ -314,8 +326,15 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
             s.push_str(&format!("{m} mm | {m} ° | "));
         }
         s.push_str(if at_h { "f at h | g at h | " } else { "" });
-        s.push_str("vs base: position error, mm | built here, s |\n|");
-        s.push_str(&" --- |".repeat(2 + cover as usize + 2 * names.len() + if at_h { 2 } else { 0 } + 2));
+        let cold = f.levels.iter().any(|l| l.cold_s.is_some());
+        s.push_str(if cold {
+            "vs base: position error, mm | cold cost: collect + train, s | built here, s |\n|"
+        } else {
+            "vs base: position error, mm | built here, s |\n|"
+        });
+        s.push_str(
+            &" --- |".repeat(2 + cover as usize + 2 * names.len() + if at_h { 2 } else { 0 } + 2 + cold as usize),
+        );
         s.push('\n');
         for l in &f.levels {
             let v = |a: &[f64; 3]| format!("{:.1}, {:.1}, {:.1}", a[0], a[1], a[2]);
@@ -357,11 +376,56 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
                 })
                 .collect();
             let vs = if vs.is_empty() { "–".to_string() } else { vs.join("; ") };
-            s.push_str(&format!("{vs} | {:.0} |\n", l.train_s));
+            s.push_str(&format!("{vs} | "));
+            if cold {
+                match l.cold_s {
+                    Some((c, t)) => s.push_str(&format!("{c:.0} + {t:.0} | ")),
+                    None => s.push_str("– | "),
+                }
+            }
+            s.push_str(&format!("{:.0} |\n", l.train_s));
         }
         s.push('\n');
     }
     s
+}
+
+/// Where D's size brings Filtering (Prior) to the paper's Table I error (its mean over the
+/// paper's seven objects; the curve's is over the ablation's objects): the first level whose
+/// interval reaches it, or, if none does, whether the last step still lowers the error (`findings`'
+/// last comparison: the largest D against the next smaller).
+fn against_paper(d: &FactorSummary, findings: &[Finding], objects: &[String]) -> Option<String> {
+    let fp = crate::estimate::Method::FilteringPrior.name();
+    let paper = crate::report::paper::table1().ok()?.row(fp)?.pos_mm[0];
+    let at: Vec<(&LevelSummary, Estimate)> =
+        d.levels.iter().filter_map(|l| Some((l, l.methods.iter().find(|m| m.method == fp)?.pos_mm))).collect();
+    let (last, e) = at.last()?;
+    let lead = format!(
+        "the paper's {fp} error is {} mm (mean over its seven objects; this curve's are over {}, so the comparison is \
+         indicative)",
+        fmt1(paper),
+        objects.join(" and ")
+    );
+    if let Some((l, e)) = at.iter().find(|(_, e)| e.interval.0 <= paper) {
+        let how = if e.interval.1 < paper {
+            "falls below it"
+        } else {
+            "first comes within reach of it (its interval holds it)"
+        };
+        return Some(format!("{lead}: {fp} {how} at {}, {} mm.", l.label, e.text()));
+    }
+    let step = findings
+        .iter()
+        .find(|f| f.claim.starts_with("More data collection"))
+        .and_then(|f| f.comparisons.last())
+        .map(|c| match c.verdict {
+            crate::report::stats::Verdict::Holds => {
+                format!("and the last step still lowers it ({}), so more data may yet reach it", comparison_text(c))
+            }
+            _ => format!("and the last step no longer lowers it significantly ({})", comparison_text(c)),
+        })
+        .unwrap_or_default();
+    Some(format!("{lead}: {fp} stays above it up to {}, {} mm, {step}.", last.label, e.text()))
 }
 
 fn csv(r: &AblationReport) -> String {
@@ -432,4 +496,76 @@ pub fn write(r: &AblationReport, out: &Path, stem: &str) -> Result<()> {
         )?;
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::report::stats::Verdict;
+
+    fn level(n: usize, mean: f64, lo: f64, hi: f64) -> LevelSummary {
+        let fp = crate::estimate::Method::FilteringPrior.name();
+        let e = Estimate { mean, interval: (lo, hi) };
+        LevelSummary {
+            label: format!("{n} trajectories"),
+            value: n as f64,
+            base: n == 50,
+            f_val_rms: [0.0; 3],
+            methods: vec![MethodSummary { method: fp.into(), pos_mm: e, ori_deg: e }],
+            against_base: vec![],
+            at_h: None,
+            train_s: 0.0,
+            uncovered: (0, 0),
+            cold_s: Some((1.0, 2.0)),
+        }
+    }
+
+    fn curve(levels: Vec<LevelSummary>, last: Verdict) -> (FactorSummary, Vec<Finding>) {
+        let c = Comparison {
+            what: "last step".into(),
+            effect: -1.0,
+            unit: "mm".into(),
+            interval: (-2.0, -0.5),
+            p: 0.01,
+            test: "sign-flip permutation".into(),
+            pairs: 60,
+            verdict: last,
+        };
+        let f = Finding::new("More data collection improves f", String::new(), vec![c], vec![]);
+        (FactorSummary { name: "d-size".into(), what: String::new(), levels }, vec![f])
+    }
+
+    #[test]
+    fn the_curve_is_read_against_the_papers_error() {
+        let objects = vec!["mug".to_string(), "kettle".to_string()];
+        // The paper's Filtering (Prior): 5.2 mm.
+        let (d, f) = curve(vec![level(50, 18.0, 13.0, 25.0), level(100, 6.0, 4.9, 8.0)], Verdict::Holds);
+        let t = against_paper(&d, &f, &objects).unwrap();
+        assert!(t.contains("5.2 mm") && t.contains("within reach of it") && t.contains("at 100 trajectories"), "{t}");
+        let (d, f) = curve(vec![level(50, 4.0, 3.0, 5.0), level(100, 3.0, 2.0, 4.0)], Verdict::Holds);
+        assert!(against_paper(&d, &f, &objects).unwrap().contains("falls below it at 50 trajectories"));
+        let (d, f) = curve(vec![level(50, 18.0, 13.0, 25.0), level(100, 11.0, 7.0, 18.0)], Verdict::Holds);
+        let t = against_paper(&d, &f, &objects).unwrap();
+        assert!(t.contains("stays above it up to 100 trajectories") && t.contains("still lowers it"), "{t}");
+        let (d, f) = curve(vec![level(50, 18.0, 13.0, 25.0), level(100, 11.0, 7.0, 18.0)], Verdict::Inconclusive);
+        assert!(against_paper(&d, &f, &objects).unwrap().contains("no longer lowers it significantly"));
+    }
+
+    #[test]
+    fn a_levels_cold_cost_counts_each_dataset_and_network_once() {
+        use crate::cache::{Event, Outcome, UnitId};
+        let ev = |kind: &str, name: &str, s: f64| Event {
+            id: UnitId { kind: kind.into(), scene: "mug".into(), name: name.into() },
+            outcome: Outcome::Reused,
+            seconds: 0.0,
+            build_seconds: s,
+        };
+        let events = vec![
+            ev("datasets", "d-s0", 10.0),
+            ev("nets", "f-s0", 100.0),
+            ev("nets", "f-s0", 100.0),
+            ev("episodes", "x", 7.0),
+        ];
+        assert_eq!(crate::bench::ablation::cold_cost(&events), (10.0, 100.0));
+    }
 }
