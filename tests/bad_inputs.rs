@@ -277,6 +277,28 @@ fn bench_inputs_fail_before_any_work() {
 }
 
 #[test]
+fn an_ablations_levels_are_checked_before_its_first_level_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let (out, cache) = (dir.path().join("out"), dir.path().join("cache"));
+    let (out, cache) = (out.to_str().unwrap(), cache.to_str().unwrap());
+    for (sizes, extra, names) in [
+        ("0", None, &["--d-sizes", "0 trajectories", "1 to 100000"][..]),
+        ("100001", None, &["--d-sizes", "100001"][..]),
+        ("10", Some("width"), &["--d-sizes", "d-size", "--factors"][..]),
+        // In range, but the last level's dataset fits no machine: refused before the 10-trajectory level runs.
+        ("10,100000", None, &["100000 trajectories", "--d-sizes"][..]),
+    ] {
+        let mut a = vec!["bench", "ablation", "--objects", "mug", "--d-sizes", sizes, "--out", out, "--cache", cache];
+        if let Some(f) = extra {
+            a.extend(["--factors", f]);
+        }
+        let t = fails_fast(&a, names, &format!("--d-sizes {sizes}"));
+        assert!(t < Duration::from_secs(1), "--d-sizes {sizes} took {t:?}: checked after work started?");
+    }
+    assert!(!Path::new(cache).join("datasets").exists(), "work started before the levels were checked");
+}
+
+#[test]
 fn nothing_to_test_is_an_error() {
     rejects(&c2f(&["oracle", "--poses", "0"]), &["--poses"], "oracle with no poses");
     rejects(&c2f(&["check-robot", "--poses", "0"]), &["--poses"], "check-robot with no poses");

@@ -64,9 +64,11 @@ pub const ACTUATION: (f64, f64) = (0.19, 0.02);
 pub const METHODS: [Method; 4] =
     [Method::Oracle, Method::VisualServoing, Method::FilteringPrior, Method::FilteringDropout];
 
-/// The factors over `base` (the default levels; `full` adds the costly ones: 200 trajectories,
-/// 120 epochs, 200 E trajectories).
-pub fn factors(base: &Config, full: bool) -> Vec<Factor> {
+/// The factors over `base` (the default levels; `full` adds the costly ones: 200 and 400
+/// trajectories, twice the epochs, 200 E trajectories). `d_sizes`, when given, are D's sizes in
+/// place of the default ones (the base configuration's is always among them, so each level has
+/// its base; sorted, each once).
+pub fn factors(base: &Config, full: bool, given_d: Option<&[usize]>) -> Vec<Factor> {
     let level = |label: String, value: f64, f: &dyn Fn(&mut Config)| {
         let mut cfg = base.clone();
         f(&mut cfg);
@@ -83,14 +85,23 @@ pub fn factors(base: &Config, full: bool) -> Vec<Factor> {
         };
         Factor { name, what, levels, base: base_at }
     };
-    let mut d_sizes = vec![10, 25, 50, 100];
+    let d_sizes = match given_d {
+        Some(given) => {
+            let mut d = given.to_vec();
+            d.push(base.collect.trajectories_d);
+            d.sort_unstable();
+            d.dedup();
+            d
+        }
+        None if full => vec![10, 25, 50, 100, 200, 400],
+        None => vec![10, 25, 50, 100],
+    };
     let noise = |r: &mut crate::sim::realism::RealismConfig| (r.pixel_noise, r.exposure) = (3.0, 0.1);
     let camera = |r: &mut crate::sim::realism::RealismConfig| (r.camera_shift_mm, r.camera_tilt_deg) = (2.0, 0.5);
     let actuation = |r: &mut crate::sim::realism::RealismConfig| (r.actuation_mm, r.actuation_deg) = ACTUATION;
     let mut epochs = vec![10, 20, base.train.max_epochs];
     let mut e_sizes = vec![25, 50, 100];
     if full {
-        d_sizes.extend([200, 400]);
         epochs.push(2 * base.train.max_epochs);
         e_sizes.push(200);
     }
@@ -203,6 +214,8 @@ pub struct AblationOptions {
     pub factors: Vec<String>,
     /// The costly levels too.
     pub full: bool,
+    /// D's sizes for the d-size factor in place of the default ones (`--d-sizes`).
+    pub d_sizes: Option<Vec<usize>>,
     /// Which reading of the test poses.
     pub pose_range: PoseRange,
 }
@@ -251,7 +264,7 @@ pub struct FactorRun {
 /// Runs the selected factors, level by level (each level's units reused from `cache` when
 /// they are there).
 pub fn run(base: &Config, opts: &AblationOptions, cache: &Cache, hooks: &Hooks) -> Result<Vec<FactorRun>> {
-    let all = factors(base, opts.full);
+    let all = factors(base, opts.full, opts.d_sizes.as_deref());
     for f in &opts.factors {
         if !FACTORS.contains(&f.as_str()) {
             return Err(Error::Invalid(format!("unknown ablation factor '{f}'; use any of {}", FACTORS.join(", "))));
@@ -264,6 +277,19 @@ pub fn run(base: &Config, opts: &AblationOptions, cache: &Cache, hooks: &Hooks) 
         l.cfg
             .validate()
             .map_err(|m| Error::Config { source_name: format!("ablation level '{}'", l.label), message: m })?;
+    }
+    // Every chosen level's datasets must fit this machine, checked before the first level runs
+    // (each level's run checks its own again, but only when its turn comes).
+    let available = crate::bench::plan::available_memory();
+    for f in all.iter().filter(|f| opts.factors.iter().any(|n| n == f.name)) {
+        for l in &f.levels {
+            crate::bench::plan::Workload::estimate(&l.cfg, opts.objects.len(), opts.seeds.0.len(), 1, opts.poses, 1)
+                .check(available)
+                .map_err(|e| {
+                    let fix = if f.name == "d-size" { " (here: lower or drop that size in --d-sizes)" } else { "" };
+                    Error::Invalid(format!("ablation level '{}': {e}{fix}", l.label))
+                })?;
+        }
     }
     let mut out = Vec::new();
     for factor in all.into_iter().filter(|f| opts.factors.iter().any(|n| n == f.name)) {
@@ -315,7 +341,7 @@ mod tests {
     #[test]
     fn each_factor_changes_one_setting_and_holds_the_base_level() {
         let base = Config::default();
-        let fs = factors(&base, false);
+        let fs = factors(&base, false, None);
         assert_eq!(fs.iter().map(|f| f.name).collect::<Vec<_>>(), FACTORS.to_vec());
         for f in &fs {
             let b = &f.levels[f.base];
@@ -328,7 +354,17 @@ mod tests {
         assert!(fs[1].levels[fs[1].base].label.starts_with("smoothed"), "the default schedule is the smoothed one");
         let sizes: Vec<usize> = d.levels.iter().map(|l| l.cfg.collect.trajectories_d).collect();
         assert_eq!(sizes, vec![10, 25, 50, 100]);
-        assert!(factors(&base, true)[0].levels.iter().any(|l| l.cfg.collect.trajectories_d == 200));
+        assert!(factors(&base, true, None)[0].levels.iter().any(|l| l.cfg.collect.trajectories_d == 200));
+        // Given sizes replace the default ones, sorted, each once, with the base's among them.
+        let given = factors(&base, true, Some(&[200, 10, 200]));
+        let sizes: Vec<usize> = given[0].levels.iter().map(|l| l.cfg.collect.trajectories_d).collect();
+        assert_eq!(sizes, vec![10, 50, 200]);
+        assert_eq!(given[0].levels[given[0].base].cfg, base);
+        // The other factors keep --full's levels.
+        assert_eq!(
+            given[1..].iter().map(|f| f.levels.len()).collect::<Vec<_>>(),
+            factors(&base, true, None)[1..].iter().map(|f| f.levels.len()).collect::<Vec<_>>()
+        );
         // Only D's size differs between D-size levels.
         let mut a = d.levels[0].cfg.clone();
         a.collect.trajectories_d = base.collect.trajectories_d;

@@ -232,6 +232,11 @@ pub struct AblationArgs {
     /// Also the costly levels (200 and 400 D trajectories, twice the epochs, 200 E trajectories).
     #[arg(long)]
     pub full: bool,
+    /// Comma-separated sizes of D for the d-size factor, in place of its default levels (the
+    /// base's 50 is always among them), e.g. `--d-sizes 100,200`: a data curve's levels chosen
+    /// one by one, each reused from the cache by later runs.
+    #[arg(long, value_delimiter = ',', value_name = "N,N,...")]
+    pub d_sizes: Option<Vec<usize>>,
     /// Which reading of the test poses: `inside` (the default) or `centre`.
     #[arg(long, default_value = "inside", value_name = "inside|centre")]
     pub pose_range: crate::tasks::poses::PoseRange,
@@ -255,13 +260,30 @@ pub fn ablation(mut cfg: Config, a: &AblationArgs) -> anyhow::Result<()> {
     let mut started = Provenance::new(&cfg, a.common.seed, &seeds.0);
     started.smoke = a.common.quick;
     let objects = a.objects.clone().unwrap_or_else(|| vec!["mug".into(), "kettle".into()]);
+    let factors: Vec<String> = a.factors.clone().unwrap_or_else(|| FACTORS.iter().map(|s| s.to_string()).collect());
+    if let Some(d) = &a.d_sizes {
+        if !factors.iter().any(|f| f == "d-size") {
+            anyhow::bail!(
+                "--d-sizes sets the d-size factor's levels, but --factors ({}) does not run d-size: add d-size to \
+                 --factors or drop --d-sizes",
+                factors.join(",")
+            );
+        }
+        if let Some(n) = d.iter().find(|&&n| n == 0 || n > super::MAX_TRAJECTORIES) {
+            anyhow::bail!(
+                "--d-sizes: {n} trajectories is out of range; each size must be 1 to {}",
+                super::MAX_TRAJECTORIES
+            );
+        }
+    }
     let opts = AblationOptions {
         objects: objects.clone(),
         poses: if a.common.quick { a.poses.min(2) } else { a.poses },
         seed: a.common.seed,
         seeds: seeds.clone(),
-        factors: a.factors.clone().unwrap_or_else(|| FACTORS.iter().map(|s| s.to_string()).collect()),
+        factors,
         full: a.full,
+        d_sizes: a.d_sizes.clone(),
         pose_range: a.pose_range,
     };
     let runs = with_bars(|hooks| ablation::run(&cfg, &opts, &cache, hooks))??;
