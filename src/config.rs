@@ -31,7 +31,7 @@ impl Default for CollectConfig {
             d_target_pos: 0.05,
             d_target_yaw_deg: 5.0,
             // Chosen by g's error at h against f's on the same held-out views (the at-h check),
-            // never by success (issue 11, README "Learning f and g"): against the earlier ±6 cm /
+            // never by success (issue 11, docs/robot-and-learning.md, "Learning f and g"): against the earlier ±6 cm /
             // ±30° starts, ±2 cm / ±20° targets and one move, this E lowered g's mean error at h
             // on all eight tasks (2.1–4.1 mm against 2.4–4.3 mm), and against the same region
             // with one move on seven of eight.
@@ -50,7 +50,7 @@ impl Default for TrainConfig {
             net: Default::default(),
             adam: Default::default(),
             batch_size: 32,
-            // Chosen on the reaching objects only (issue 11, README "f's training schedule"):
+            // Chosen on the reaching objects only (issue 11, docs/robot-and-learning.md, "Learning f and g"):
             // against 30 epochs / patience 6 / LR patience 2 on the raw validation loss, this
             // lowered every Table I method's mean position error (Visual Servoing −2.6 mm, p = 0.01;
             // Best Image (Dropout) −2.9 mm, p = 0.003) at about twice the training time.
