@@ -23,11 +23,10 @@ cargo run --release -- bench ablation --factors realism --pose-range centre --ou
 cargo run --release -- bench ablation --factors d-size --full --seeds 3 --out results/ablation-d-size
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
-# The thorough runs (hours on 2 cores; every unit is cached, so they resume). Table II's committed files have
-# 2 training seeds × 30 poses (what one session's machine allowed); `--seeds 3` adds the third seed on top of
-# the same units.
-cargo run --release -- bench imitation --thorough --seeds 0,1 --poses 30
-cargo run --release -- bench imitation --thorough --seeds 0,1 --poses 30 --pose-range centre
+# The thorough runs (hours on 2 cores; every unit is cached, so they resume). Table II's: 3 training seeds
+# × 30 poses (`--seeds 0,1` first, then `--seeds 3`, reuses the first two seeds' units).
+cargo run --release -- bench imitation --thorough --seeds 3 --poses 30
+cargo run --release -- bench imitation --thorough --seeds 3 --poses 30 --pose-range centre
 cargo run --release -- bench reaching --thorough --seeds 3
 cargo run --release -- bench reaching --thorough --seeds 3 --pose-range centre
 # The README's videos (a knife episode per method); its table goes elsewhere, not over Table II.
