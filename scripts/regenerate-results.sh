@@ -21,6 +21,7 @@ cargo run --release -- bench ablation --factors realism --out results/ablation-r
 cargo run --release -- bench ablation --factors realism --pose-range centre --out results/ablation-realism-centre
 # The data-efficiency curve with 3 training seeds, to 400 trajectories (--full).
 cargo run --release -- bench ablation --factors d-size --full --seeds 3 --out results/ablation-d-size
+cargo run --release -- bench ablation --factors d-size --full --seeds 3 --pose-range centre --out results/ablation-d-size-centre
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
 # The thorough runs (hours on 2 cores; every unit is cached, so they resume). Table II's: 3 training seeds
