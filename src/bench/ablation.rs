@@ -65,7 +65,7 @@ pub const METHODS: [Method; 4] =
     [Method::Oracle, Method::VisualServoing, Method::FilteringPrior, Method::FilteringDropout];
 
 /// The factors over `base` (the default levels; `full` adds the costly ones: 200 and 400
-/// trajectories, twice the epochs, 200 E trajectories). `d_sizes`, when given, are D's sizes in
+/// trajectories, twice the epochs, 200 E trajectories). `given_d`, when given, are D's sizes in
 /// place of the default ones (the base configuration's is always among them, so each level has
 /// its base; sorted, each once).
 pub fn factors(base: &Config, full: bool, given_d: Option<&[usize]>) -> Vec<Factor> {
@@ -240,7 +240,7 @@ pub(crate) fn cold_cost(events: &[crate::cache::Event]) -> (f64, f64) {
     let mut seen = std::collections::BTreeSet::new();
     let (mut collect, mut train) = (0.0, 0.0);
     for e in events {
-        if !seen.insert(e.id.to_string()) {
+        if !seen.insert(&e.id) {
             continue;
         }
         match e.id.kind.as_str() {
@@ -280,8 +280,9 @@ pub fn run(base: &Config, opts: &AblationOptions, cache: &Cache, hooks: &Hooks) 
     }
     // Every chosen level's datasets must fit this machine, checked before the first level runs
     // (each level's run checks its own again, but only when its turn comes).
+    let chosen: Vec<Factor> = all.into_iter().filter(|f| opts.factors.iter().any(|n| n == f.name)).collect();
     let available = crate::bench::plan::available_memory();
-    for f in all.iter().filter(|f| opts.factors.iter().any(|n| n == f.name)) {
+    for f in &chosen {
         for l in &f.levels {
             crate::bench::plan::Workload::estimate(&l.cfg, opts.objects.len(), opts.seeds.0.len(), 1, opts.poses, 1)
                 .check(available)
@@ -292,7 +293,7 @@ pub fn run(base: &Config, opts: &AblationOptions, cache: &Cache, hooks: &Hooks) 
         }
     }
     let mut out = Vec::new();
-    for factor in all.into_iter().filter(|f| opts.factors.iter().any(|n| n == f.name)) {
+    for factor in chosen {
         let mut levels = Vec::new();
         for level in &factor.levels {
             (hooks.stage)(&format!("ablation {}: {}", factor.name, level.label));

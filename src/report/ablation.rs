@@ -13,6 +13,10 @@ use crate::error::Result;
 use crate::report::stats::{bootstrap_interval, compare_values, stratified_mean_difference, Comparison, Pair};
 use crate::report::{comparison_text, csv_field, fmt1, Finding, Provenance};
 
+/// The data-efficiency finding's claim (the paper's "can automatically improve in performance
+/// with more data collection"), by which the curve's reading against the paper finds it.
+const DATA_CLAIM: &str = "More data collection improves f (each larger D lowers Filtering (Prior)'s position error)";
+
 /// A mean with its 95 % interval.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Estimate {
@@ -255,7 +259,7 @@ pub fn report(
                 |l: &LevelSummary| l.methods.iter().find(|m| m.method == fp).map(|m| m.pos_mm.mean).unwrap_or(f64::NAN);
             let curve: Vec<String> = levels.iter().map(|l| format!("{}: {} mm", l.label, fmt1(fp_mean(l)))).collect();
             findings.push(Finding::new(
-                "More data collection improves f (each larger D lowers Filtering (Prior)'s position error)",
+                DATA_CLAIM,
                 format!("mean position error of Filtering (Prior): {}", curve.join(", ")),
                 comps,
                 vec![],
@@ -416,7 +420,7 @@ fn against_paper(d: &FactorSummary, findings: &[Finding], objects: &[String]) ->
     }
     let step = findings
         .iter()
-        .find(|f| f.claim.starts_with("More data collection"))
+        .find(|f| f.claim == DATA_CLAIM)
         .and_then(|f| f.comparisons.last())
         .map(|c| match c.verdict {
             crate::report::stats::Verdict::Holds => {
@@ -531,7 +535,7 @@ mod tests {
             pairs: 60,
             verdict: last,
         };
-        let f = Finding::new("More data collection improves f", String::new(), vec![c], vec![]);
+        let f = Finding::new(DATA_CLAIM, String::new(), vec![c], vec![]);
         (FactorSummary { name: "d-size".into(), what: String::new(), levels }, vec![f])
     }
 
