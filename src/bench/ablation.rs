@@ -225,7 +225,7 @@ pub struct AblationOptions {
 pub struct LevelRun {
     /// The level.
     pub level: Level,
-    /// Its `bench reaching` run (the three [`METHODS`]).
+    /// Its `bench reaching` run (the [`METHODS`]).
     pub run: ReachingRun,
     /// For E's size: f and g at h per object and seed.
     pub at_h: Vec<(String, u64, AtH)>,

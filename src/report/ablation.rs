@@ -58,6 +58,10 @@ pub struct LevelSummary {
     pub methods: Vec<MethodSummary>,
     /// Each method's position error against the base level (empty for the base).
     pub against_base: Vec<Comparison>,
+    /// Each fused method's position error against Visual Servoing's on the same poses, at this
+    /// level (the paper's "fusing predictions beats Visual Servoing"; absent in older runs).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub against_vs: Vec<Comparison>,
     /// For E's size: f's and g's RMS at h (x mm, y mm, yaw °), mean over objects and seeds.
     pub at_h: Option<([f64; 3], [f64; 3])>,
     /// Collection and training time of the level's new units, s.
@@ -130,8 +134,10 @@ impl AblationReport {
     }
 }
 
+/// `method`'s episodes in `b`, each paired with the episode of `a`'s method in `a`'s episodes on
+/// the same object, seed and pose (against 0 without `a`: the episode's own value).
 fn pairs(
-    a: Option<&[Episode]>,
+    a: Option<(&[Episode], &str)>,
     b: &[Episode],
     method: &str,
     objects: &[String],
@@ -143,9 +149,9 @@ fn pairs(
         .filter(|e| e.method == method)
         .filter_map(|e| {
             let base = match a {
-                Some(a) => value(
+                Some((a, am)) => value(
                     a.iter()
-                        .find(|x| x.method == method && x.object == e.object && x.seed == e.seed && x.pose == e.pose)?,
+                        .find(|x| x.method == am && x.object == e.object && x.seed == e.seed && x.pose == e.pose)?,
                 ),
                 None => 0.0,
             };
@@ -191,7 +197,7 @@ fn summarise(l: &LevelRun, base: &LevelRun, is_base: bool, objects: &[String], s
         METHODS
             .iter()
             .map(|m| {
-                let p = pairs(Some(&base.run.episodes), eps, m.name(), objects, seeds, false);
+                let p = pairs(Some((&base.run.episodes, m.name())), eps, m.name(), objects, seeds, false);
                 compare_values(
                     &format!("{} position error, {} − base", m.name(), l.level.label),
                     "mm",
@@ -202,6 +208,7 @@ fn summarise(l: &LevelRun, base: &LevelRun, is_base: bool, objects: &[String], s
             })
             .collect()
     };
+    let against_vs = against_visual_servoing(eps, &l.level.label, objects, seeds);
     let at_h = (!l.at_h.is_empty())
         .then(|| (mean3(l.at_h.iter().map(|(_, _, h)| h.f)), mean3(l.at_h.iter().map(|(_, _, h)| h.g))));
     LevelSummary {
@@ -211,11 +218,34 @@ fn summarise(l: &LevelRun, base: &LevelRun, is_base: bool, objects: &[String], s
         f_val_rms: mean3(l.run.object_info.iter().map(|o| o.val_rms)),
         methods,
         against_base,
+        against_vs,
         at_h,
         uncovered: (l.run.test.uncovered.iter().sum(), l.run.poses * l.run.objects.len()),
         train_s: l.run.stages.iter().filter(|(s, _)| s != "evaluate").map(|(_, t)| t).sum(),
         cold_s: Some(l.cold_s),
     }
+}
+
+/// The fused methods (every measured method but Oracle and Visual Servoing) against Visual
+/// Servoing on the same poses of one level: fused − Visual Servoing position error, mm (the
+/// claim: lower).
+fn against_visual_servoing(eps: &[Episode], label: &str, objects: &[String], seeds: &[u64]) -> Vec<Comparison> {
+    use crate::estimate::Method;
+    let vs = Method::VisualServoing.name();
+    METHODS
+        .iter()
+        .filter(|m| **m != Method::Oracle && **m != Method::VisualServoing)
+        .map(|m| {
+            let p = pairs(Some((eps, vs)), eps, m.name(), objects, seeds, false);
+            compare_values(
+                &format!("{} − {vs} position error, {label}", m.name()),
+                "mm",
+                &p,
+                false,
+                crate::seeds::report(&format!("ablation/{label}/{} − {vs}", m.name())),
+            )
+        })
+        .collect()
 }
 
 /// The report of a finished ablation.
@@ -244,7 +274,7 @@ pub fn report(
                 .levels
                 .windows(2)
                 .map(|w| {
-                    let p = pairs(Some(&w[0].run.episodes), &w[1].run.episodes, fp, objects, seeds, false);
+                    let p = pairs(Some((&w[0].run.episodes, fp)), &w[1].run.episodes, fp, objects, seeds, false);
                     compare_values(
                         &format!("{fp} position error, {} − {}", w[1].level.label, w[0].level.label),
                         "mm",
@@ -315,6 +345,9 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
         {
             s.push_str(&format!("- **Against the paper** — {text}\n"));
         }
+        if let Some(text) = r.factors.iter().find(|f| f.name == "d-size").and_then(fusion_by_size) {
+            s.push_str(&format!("- **Fusion against Visual Servoing, as D grows** — {text}\n"));
+        }
         s.push_str(&format!("\n![data efficiency]({stem}.png)\n\n"));
     }
     for f in &r.factors {
@@ -359,26 +392,8 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
                     None => s.push_str("– | – | "),
                 }
             }
-            let vs: Vec<String> = l
-                .against_base
-                .iter()
-                .zip(&names)
-                .map(|(c, m)| {
-                    let word = match c.verdict {
-                        crate::report::stats::Verdict::Holds => "lower",
-                        crate::report::stats::Verdict::DoesNotHold => "higher",
-                        crate::report::stats::Verdict::Inconclusive => "no significant difference",
-                    };
-                    format!(
-                        "{}: {:+.1} [{:+.1}, {:+.1}], p = {} ({word})",
-                        m,
-                        c.effect,
-                        c.interval.0,
-                        c.interval.1,
-                        crate::report::fmt_p(c.p)
-                    )
-                })
-                .collect();
+            let vs: Vec<String> =
+                l.against_base.iter().zip(&names).map(|(c, m)| format!("{m}: {}", signed(c))).collect();
             let vs = if vs.is_empty() { "–".to_string() } else { vs.join("; ") };
             s.push_str(&format!("{vs} | "));
             if cold {
@@ -390,8 +405,67 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
             s.push_str(&format!("{:.0} |\n", l.train_s));
         }
         s.push('\n');
+        s.push_str(&fused_table(f));
     }
     s
+}
+
+/// A paired difference with its interval, p and direction: "+1.2 [+0.3, +2.0], p = 0.01 (higher)".
+fn signed(c: &Comparison) -> String {
+    let word = match c.verdict {
+        crate::report::stats::Verdict::Holds => "lower",
+        crate::report::stats::Verdict::DoesNotHold => "higher",
+        crate::report::stats::Verdict::Inconclusive => "no significant difference",
+    };
+    format!("{:+.1} [{:+.1}, {:+.1}], p = {} ({word})", c.effect, c.interval.0, c.interval.1, crate::report::fmt_p(c.p))
+}
+
+/// The factor's fused methods against Visual Servoing, level by level (empty for older runs,
+/// which did not compare them).
+fn fused_table(f: &FactorSummary) -> String {
+    let Some(first) = f.levels.iter().find(|l| !l.against_vs.is_empty()) else {
+        return String::new();
+    };
+    let names: Vec<&str> =
+        first.against_vs.iter().map(|c| c.what.split(" position error").next().unwrap_or(&c.what)).collect();
+    let mut s = format!(
+        "Fused against Visual Servoing at each level: the fused method's position error minus Visual Servoing's on the \
+         same poses, mm (the paper's claim: lower), with its interval and stratified sign-flip p.\n\n| level | {} |\n|{}\n",
+        names.join(" | "),
+        " --- |".repeat(1 + names.len())
+    );
+    for l in f.levels.iter().filter(|l| !l.against_vs.is_empty()) {
+        let cells: Vec<String> = l.against_vs.iter().map(signed).collect();
+        s.push_str(&format!("| {}{} | {} |\n", l.label, if l.base { " (*base*)" } else { "" }, cells.join(" | ")));
+    }
+    s.push('\n');
+    s
+}
+
+/// D's size against "fusing beats Visual Servoing": Filtering (Prior) − Visual Servoing level by
+/// level, and the levels where the claim holds (None for older runs, which did not compare them).
+fn fusion_by_size(d: &FactorSummary) -> Option<String> {
+    use crate::report::stats::Verdict;
+    let fp = crate::estimate::Method::FilteringPrior.name();
+    let at: Vec<(&str, &Comparison)> = d
+        .levels
+        .iter()
+        .filter_map(|l| Some((l.label.as_str(), l.against_vs.iter().find(|c| c.what.starts_with(fp))?)))
+        .collect();
+    if at.is_empty() {
+        return None;
+    }
+    let steps: Vec<String> = at.iter().map(|(l, c)| format!("{l}: {}", signed(c))).collect();
+    let with = |v: Verdict| at.iter().filter(|(_, c)| c.verdict == v).map(|(l, _)| *l).collect::<Vec<_>>();
+    let list = |v: Vec<&str>| if v.is_empty() { "none".to_string() } else { v.join(", ") };
+    Some(format!(
+        "{fp} − Visual Servoing position error, mm, by D's size: {}. Fusion beats Visual Servoing at: {}; Visual \
+         Servoing beats fusion at: {}; no significant difference at: {}.",
+        steps.join("; "),
+        list(with(Verdict::Holds)),
+        list(with(Verdict::DoesNotHold)),
+        list(with(Verdict::Inconclusive))
+    ))
 }
 
 /// Where D's size brings Filtering (Prior) to the paper's Table I error (its mean over the
@@ -517,6 +591,7 @@ mod tests {
             f_val_rms: [0.0; 3],
             methods: vec![MethodSummary { method: fp.into(), pos_mm: e, ori_deg: e }],
             against_base: vec![],
+            against_vs: vec![],
             at_h: None,
             train_s: 0.0,
             uncovered: (0, 0),
@@ -553,6 +628,69 @@ mod tests {
         assert!(t.contains("stays above it up to 100 trajectories") && t.contains("still lowers it"), "{t}");
         let (d, f) = curve(vec![level(50, 18.0, 13.0, 25.0), level(100, 11.0, 7.0, 18.0)], Verdict::Inconclusive);
         assert!(against_paper(&d, &f, &objects).unwrap().contains("no longer lowers it significantly"));
+    }
+
+    #[test]
+    fn each_fused_method_is_paired_with_visual_servoing_on_the_same_pose() {
+        use crate::estimate::Method;
+        let objects = vec!["mug".to_string(), "kettle".to_string()];
+        let seeds = vec![0, 1];
+        // Visual Servoing errs 5 mm everywhere; Filtering (Prior) 2 mm, Filtering (Dropout) 5 mm
+        // on even poses and 9 mm on odd ones; Oracle 0 (never compared).
+        let mut eps = Vec::new();
+        for o in &objects {
+            for &seed in &seeds {
+                for pose in 0..10 {
+                    for (m, mm) in [
+                        (Method::Oracle, 0.0),
+                        (Method::VisualServoing, 5.0),
+                        (Method::FilteringPrior, 2.0),
+                        (Method::FilteringDropout, if pose % 2 == 0 { 5.0 } else { 9.0 }),
+                    ] {
+                        eps.push(Episode {
+                            object: o.clone(),
+                            method: m.name().into(),
+                            seed,
+                            pose,
+                            object_pose: [0.0; 3],
+                            bottleneck: [0.0; 4],
+                            final_tcp: [0.0; 4],
+                            pos_mm: mm,
+                            hpos_mm: mm,
+                            ori_deg: 0.0,
+                            steps: 1,
+                            predictions: 1,
+                        });
+                    }
+                }
+            }
+        }
+        let c = against_visual_servoing(&eps, "50 trajectories", &objects, &seeds);
+        assert_eq!(c.len(), 2, "{c:?}");
+        assert!(c[0].what.starts_with(Method::FilteringPrior.name()), "{}", c[0].what);
+        assert_eq!((c[0].effect, c[0].pairs, c[0].verdict), (-3.0, 40, Verdict::Holds));
+        assert_eq!((c[1].effect, c[1].pairs, c[1].verdict), (2.0, 40, Verdict::DoesNotHold));
+        // The tables read them back per level.
+        let mut l = level(50, 2.0, 1.0, 3.0);
+        l.against_vs = c;
+        let mut small = level(10, 9.0, 8.0, 10.0);
+        small.against_vs = vec![Comparison { verdict: Verdict::Inconclusive, ..l.against_vs[0].clone() }];
+        let d = FactorSummary { name: "d-size".into(), what: String::new(), levels: vec![small, l] };
+        let t = fusion_by_size(&d).unwrap();
+        assert!(
+            t.contains("beats Visual Servoing at: 50 trajectories;")
+                && t.contains("Visual Servoing beats fusion at: none;")
+                && t.contains("no significant difference at: 10 trajectories."),
+            "{t}"
+        );
+        let table = fused_table(&d);
+        assert!(
+            table.contains("| 50 trajectories (*base*) | -3.0 [-3.0, -3.0], p = < 0.0001 (lower) | +2.0"),
+            "{table}"
+        );
+        // Older runs compared none: no table, no line.
+        let old = FactorSummary { levels: vec![level(50, 2.0, 1.0, 3.0)], ..d };
+        assert!(fused_table(&old).is_empty() && fusion_by_size(&old).is_none());
     }
 
     #[test]
