@@ -430,12 +430,14 @@ fn fused_table(f: &FactorSummary) -> String {
         first.against_vs.iter().map(|c| c.what.split(" position error").next().unwrap_or(&c.what)).collect();
     let mut s = format!(
         "Fused against Visual Servoing at each level: the fused method's position error minus Visual Servoing's on the \
-         same poses, mm (the paper's claim: lower), with its interval and stratified sign-flip p.\n\n| level | {} |\n|{}\n",
+         same poses, mm (the paper's claim: lower), with its interval and stratified sign-flip p; *narrow*: p < 0.05, \
+         but the interval (training seeds, then poses, resampled) holds 0.\n\n| level | {} |\n|{}\n",
         names.join(" | "),
         " --- |".repeat(1 + names.len())
     );
     for l in f.levels.iter().filter(|l| !l.against_vs.is_empty()) {
-        let cells: Vec<String> = l.against_vs.iter().map(signed).collect();
+        let cells: Vec<String> =
+            l.against_vs.iter().map(|c| format!("{}{}", signed(c), if c.narrow() { ", narrow" } else { "" })).collect();
         s.push_str(&format!("| {}{} | {} |\n", l.label, if l.base { " (*base*)" } else { "" }, cells.join(" | ")));
     }
     s.push('\n');
@@ -456,8 +458,13 @@ fn fusion_by_size(d: &FactorSummary) -> Option<String> {
         return None;
     }
     let steps: Vec<String> = at.iter().map(|(l, c)| format!("{l}: {}", signed(c))).collect();
-    let with = |v: Verdict| at.iter().filter(|(_, c)| c.verdict == v).map(|(l, _)| *l).collect::<Vec<_>>();
-    let list = |v: Vec<&str>| if v.is_empty() { "none".to_string() } else { v.join(", ") };
+    let with = |v: Verdict| {
+        at.iter()
+            .filter(|(_, c)| c.verdict == v)
+            .map(|(l, c)| if c.narrow() { format!("{l} (narrow)") } else { l.to_string() })
+            .collect::<Vec<_>>()
+    };
+    let list = |v: Vec<String>| if v.is_empty() { "none".to_string() } else { v.join(", ") };
     Some(format!(
         "{fp} − Visual Servoing position error, mm, by D's size: {}. Fusion beats Visual Servoing at: {}; Visual \
          Servoing beats fusion at: {}; no significant difference at: {}.",

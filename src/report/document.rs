@@ -126,10 +126,11 @@ pub fn per_ring_table(findings: &[Finding]) -> Option<Table> {
     Some(t)
 }
 
-/// A comparison in words: "VS+C − VS: +1.3 pp [−5.0, +7.5], p = 0.82 (exact McNemar, ...)".
+/// A comparison in words: "VS+C − VS: +1.3 pp [−5.0, +7.5], p = 0.82 (exact McNemar, ...)",
+/// saying so where the test and the interval disagree ([`Comparison::narrow`]).
 pub fn comparison_text(c: &Comparison) -> String {
     format!(
-        "{}: {:+.1} {} [{:+.1}, {:+.1}], p {} ({}, {} pairs)",
+        "{}: {:+.1} {} [{:+.1}, {:+.1}], p {} ({}, {} pairs){}",
         c.what,
         c.effect,
         c.unit,
@@ -137,9 +138,13 @@ pub fn comparison_text(c: &Comparison) -> String {
         c.interval.1,
         if c.p < 1e-4 { "< 0.0001".to_string() } else { format!("= {}", fmt_p(c.p)) },
         c.test,
-        c.pairs
+        c.pairs,
+        if c.narrow() { NARROW } else { "" }
     )
 }
+
+/// What [`comparison_text`] adds to a narrow comparison.
+pub const NARROW: &str = "; narrow: p < 0.05, but the interval (training seeds, then poses, resampled) holds 0";
 
 /// A p-value with two significant digits (`< 0.0001` below that).
 pub fn fmt_p(p: f64) -> String {

@@ -232,6 +232,15 @@ pub struct Comparison {
     pub verdict: Verdict,
 }
 
+impl Comparison {
+    /// The test and the interval disagree: p < [`ALPHA`], yet the interval (which resamples
+    /// training seeds, then poses) holds 0. The test treats every pose as an independent pair;
+    /// the interval also asks whether the training seeds agree, so such a result is narrow.
+    pub fn narrow(&self) -> bool {
+        self.p < ALPHA && self.interval.0 < 0.0 && self.interval.1 > 0.0
+    }
+}
+
 /// Compares success (0/1 values): exact McNemar on the pooled discordant pairs, effect in
 /// percentage points. `claimed_positive`: the claim is that b succeeds more often than a.
 pub fn compare_success(what: &str, pairs: &[Pair], claimed_positive: bool, seed: u64) -> Comparison {
@@ -292,6 +301,24 @@ mod tests {
 
     fn pairs(v: &[(usize, usize, f64, f64)]) -> Vec<Pair> {
         v.iter().map(|&(stratum, seed, a, b)| Pair { stratum, seed, a, b }).collect()
+    }
+
+    #[test]
+    fn a_significant_test_whose_interval_holds_0_is_called_narrow() {
+        // Seeds 0 and 1: b is 4 higher on every pose; seed 2: 1 lower. Pose by pose the sign-flip
+        // test is sure; one seed in three disagreeing puts 0 inside the seed-resampled interval.
+        let v: Vec<(usize, usize, f64, f64)> = (0..3)
+            .flat_map(|seed| (0..10).map(move |i| (0, seed, i as f64, i as f64 + if seed < 2 { 4.0 } else { -1.0 })))
+            .collect();
+        let c = compare_values("b − a", "mm", &pairs(&v), true, 7);
+        assert!(c.p < ALPHA && c.interval.0 < 0.0 && c.interval.1 > 0.0, "{c:?}");
+        assert!(c.narrow());
+        assert!(crate::report::comparison_text(&c).ends_with(crate::report::NARROW));
+        // Every seed agreeing: not narrow, and the text says nothing more.
+        let v: Vec<(usize, usize, f64, f64)> =
+            (0..3).flat_map(|seed| (0..10).map(move |i| (0, seed, i as f64, i as f64 + 4.0))).collect();
+        let c = compare_values("b − a", "mm", &pairs(&v), true, 7);
+        assert!(!c.narrow() && !crate::report::comparison_text(&c).contains("narrow"), "{c:?}");
     }
 
     #[test]
