@@ -108,7 +108,15 @@ fn ablation_writes_its_four_files_with_every_level() {
     assert_eq!(j["factors"].as_array().unwrap().len(), 2);
     // K changes only the Dropout methods: Filtering (Prior) is the same at K = 50 and 1000.
     let k = &j["factors"][1]["levels"];
-    assert_eq!(k[0]["methods"][1]["pos_mm"], k[1]["methods"][1]["pos_mm"]);
+    assert_eq!(k[0]["methods"][2]["method"], "Filtering (Prior)");
+    assert_eq!(k[0]["methods"][2]["pos_mm"], k[1]["methods"][2]["pos_mm"]);
+    // Every level pairs both fused methods with Visual Servoing on the same poses.
+    assert!(md.contains("Fused against Visual Servoing at each level"), "{md}");
+    for l in k.as_array().unwrap() {
+        let vs = l["against_vs"].as_array().unwrap();
+        assert_eq!(vs.len(), 2, "{l}");
+        assert!(vs[0]["what"].as_str().unwrap().starts_with("Filtering (Prior) − Visual Servoing"), "{l}");
+    }
     let bad = std::process::Command::new(env!("CARGO_BIN_EXE_c2f"))
         .args(["bench", "ablation", "--factors", "colour", "--out"])
         .arg(&out)
