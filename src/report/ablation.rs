@@ -491,13 +491,21 @@ fn against_paper(d: &FactorSummary, findings: &[Finding], objects: &[String]) ->
         fmt1(paper),
         objects.join(" and ")
     );
-    if let Some((l, e)) = at.iter().find(|(_, e)| e.interval.0 <= paper) {
-        let how = if e.interval.1 < paper {
-            "falls below it"
-        } else {
-            "first comes within reach of it (its interval holds it)"
-        };
-        return Some(format!("{lead}: {fp} {how} at {}, {} mm.", l.label, e.text()));
+    if let Some((i, (l, e))) = at.iter().enumerate().find(|(_, (_, e))| e.interval.0 <= paper) {
+        if e.interval.1 < paper {
+            return Some(format!("{lead}: {fp} falls below it at {}, {} mm.", l.label, e.text()));
+        }
+        // Within reach first; where a larger D then takes the whole interval below it.
+        let below = at[i + 1..]
+            .iter()
+            .find(|(_, e)| e.interval.1 < paper)
+            .map(|(l, e)| format!(", and falls below it at {}, {} mm", l.label, e.text()))
+            .unwrap_or_default();
+        return Some(format!(
+            "{lead}: {fp} first comes within reach of it (its interval holds it) at {}, {} mm{below}.",
+            l.label,
+            e.text()
+        ));
     }
     let step = findings
         .iter()
@@ -628,6 +636,16 @@ mod tests {
         let (d, f) = curve(vec![level(50, 18.0, 13.0, 25.0), level(100, 6.0, 4.9, 8.0)], Verdict::Holds);
         let t = against_paper(&d, &f, &objects).unwrap();
         assert!(t.contains("5.2 mm") && t.contains("within reach of it") && t.contains("at 100 trajectories"), "{t}");
+        let (d, f) = curve(
+            vec![level(50, 18.0, 13.0, 25.0), level(100, 6.0, 4.9, 8.0), level(200, 2.7, 2.3, 3.2)],
+            Verdict::Holds,
+        );
+        let t = against_paper(&d, &f, &objects).unwrap();
+        assert!(
+            t.contains("within reach of it (its interval holds it) at 100 trajectories")
+                && t.contains("and falls below it at 200 trajectories, 2.7 [2.3–3.2] mm."),
+            "{t}"
+        );
         let (d, f) = curve(vec![level(50, 4.0, 3.0, 5.0), level(100, 3.0, 2.0, 4.0)], Verdict::Holds);
         assert!(against_paper(&d, &f, &objects).unwrap().contains("falls below it at 50 trajectories"));
         let (d, f) = curve(vec![level(50, 18.0, 13.0, 25.0), level(100, 11.0, 7.0, 18.0)], Verdict::Holds);
