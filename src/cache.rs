@@ -105,6 +105,9 @@ pub struct Event {
     /// (0 for a unit stored before manifests kept it).
     #[serde(default)]
     pub build_seconds: f64,
+    /// The unit's key (empty in events recorded before it was kept).
+    #[serde(default)]
+    pub key: String,
 }
 
 /// The manifest of a unit: its identity, key, inputs and every file's checksum.
@@ -245,8 +248,22 @@ impl Cache {
 
     fn record(&self, unit: &Unit, outcome: Outcome, t: Instant, build_seconds: f64) {
         if let Ok(mut e) = self.events.lock() {
-            e.push(Event { id: unit.id.clone(), outcome, seconds: t.elapsed().as_secs_f64(), build_seconds });
+            e.push(Event {
+                id: unit.id.clone(),
+                outcome,
+                seconds: t.elapsed().as_secs_f64(),
+                build_seconds,
+                key: unit.key.clone(),
+            });
         }
+    }
+
+    /// The inputs and build seconds that the stored unit `id` of key `key` records in its
+    /// manifest, without reading its files (None when it is absent, damaged or another unit's).
+    pub fn manifest_record(&self, id: &UnitId, key: &str) -> Option<(serde_json::Value, f64)> {
+        let dir = self.root.join(&id.kind).join(&id.scene).join(format!("{}-{key}", id.name));
+        let m = decode_manifest(&std::fs::read(dir.join(MANIFEST)).ok()?).ok()?;
+        (m.format == FORMAT && m.key == key && m.id == *id).then_some((m.inputs, m.build_seconds))
     }
 
     /// Reads a unit back if it is present and intact; the error says why not (absent, damaged).

@@ -235,21 +235,41 @@ pub struct LevelRun {
     pub cold_s: (f64, f64),
 }
 
-/// The (collect, train) build seconds of the distinct dataset and network units in `events`.
-pub(crate) fn cold_cost(events: &[crate::cache::Event]) -> (f64, f64) {
-    let mut seen = std::collections::BTreeSet::new();
-    let (mut collect, mut train) = (0.0, 0.0);
-    for e in events {
-        if !seen.insert(&e.id) {
-            continue;
-        }
-        match e.id.kind.as_str() {
-            "datasets" => collect += e.build_seconds,
-            "nets" => train += e.build_seconds,
-            _ => {}
+/// The (collect, train) build seconds of the distinct dataset and network units in `events`, and
+/// of the dataset of every network there: a network read back from the cache never opens its
+/// dataset, so that dataset's cost comes from its manifest, found by the key the network's
+/// manifest names.
+pub(crate) fn cold_cost(cache: &Cache, events: &[crate::cache::Event]) -> (f64, f64) {
+    use crate::cache::UnitId;
+    let mut units: std::collections::BTreeMap<(UnitId, String), f64> = std::collections::BTreeMap::new();
+    for e in events.iter().filter(|e| e.id.kind == "datasets" || e.id.kind == "nets") {
+        units.entry((e.id.clone(), e.key.clone())).or_insert(e.build_seconds);
+    }
+    let nets: Vec<(UnitId, String)> = units.keys().filter(|(id, _)| id.kind == "nets").cloned().collect();
+    for (id, key) in nets {
+        let Some(d) = dataset_of(cache, &id, &key) else { continue };
+        if let std::collections::btree_map::Entry::Vacant(v) = units.entry(d) {
+            if let Some((_, s)) = cache.manifest_record(&v.key().0, &v.key().1) {
+                v.insert(s);
+            }
         }
     }
-    (collect, train)
+    units.iter().fold((0.0, 0.0), |(c, t), ((id, _), s)| if id.kind == "datasets" { (c + s, t) } else { (c, t + s) })
+}
+
+/// The dataset unit (id, key) a stored network was trained on: its manifest's `dataset` key,
+/// under the name of the network's kind of data (`f-s0` → `D-s0`, `g-s0` → `E-s0`).
+fn dataset_of(cache: &Cache, net: &crate::cache::UnitId, key: &str) -> Option<(crate::cache::UnitId, String)> {
+    let (inputs, _) = cache.manifest_record(net, key)?;
+    let dataset_key = inputs.get("dataset")?.as_str()?.to_string();
+    let (role, seed) = net.name.split_once("-s")?;
+    let kind = crate::bench::units::kind_of(role).ok()?;
+    let id = crate::cache::UnitId {
+        kind: "datasets".into(),
+        scene: net.scene.clone(),
+        name: format!("{}-s{seed}", kind.name()),
+    };
+    Some((id, dataset_key))
 }
 
 /// A factor's runs.
@@ -327,7 +347,7 @@ pub fn run(base: &Config, opts: &AblationOptions, cache: &Cache, hooks: &Hooks) 
                     }
                 }
             }
-            let cold_s = cold_cost(&cache.events()[before..]);
+            let cold_s = cold_cost(cache, &cache.events()[before..]);
             levels.push(LevelRun { level: level.clone(), run, at_h: hs, cold_s });
         }
         out.push(FactorRun { factor, levels });

@@ -719,20 +719,40 @@ mod tests {
     }
 
     #[test]
-    fn a_levels_cold_cost_counts_each_dataset_and_network_once() {
-        use crate::cache::{Event, Outcome, UnitId};
-        let ev = |kind: &str, name: &str, s: f64| Event {
-            id: UnitId { kind: kind.into(), scene: "mug".into(), name: name.into() },
-            outcome: Outcome::Reused,
-            seconds: 0.0,
-            build_seconds: s,
+    fn a_levels_cold_cost_counts_each_dataset_and_network_once_and_a_reused_networks_dataset_too() {
+        use crate::cache::{Artefact, Cache, Unit};
+        struct Blob;
+        impl Artefact for Blob {
+            fn write_files(&self, dir: &Path) -> crate::error::Result<()> {
+                std::fs::write(dir.join("blob"), b"x").map_err(crate::error::Error::io("writing", dir))
+            }
+            fn read_files(_: &Path) -> std::result::Result<Self, String> {
+                Ok(Blob)
+            }
+        }
+        let tmp = tempfile::tempdir().unwrap();
+        let du = Unit::new("datasets", "mug", "D-s0", serde_json::json!({ "trajectories": 50 }));
+        let nu = Unit::new("nets", "mug", "f-s0", serde_json::json!({ "dataset": du.key }));
+        let eu = Unit::new("episodes", "mug", "x", serde_json::json!({}));
+        // A cold run builds the dataset, then the network, then an episode.
+        let cold = Cache::new(tmp.path());
+        let slow = || {
+            std::thread::sleep(std::time::Duration::from_millis(5));
+            Ok(Blob)
         };
-        let events = vec![
-            ev("datasets", "d-s0", 10.0),
-            ev("nets", "f-s0", 100.0),
-            ev("nets", "f-s0", 100.0),
-            ev("episodes", "x", 7.0),
-        ];
-        assert_eq!(crate::bench::ablation::cold_cost(&events), (10.0, 100.0));
+        cold.get_or_build(&du, slow).unwrap();
+        cold.get_or_build(&nu, slow).unwrap();
+        cold.get_or_build(&eu, slow).unwrap();
+        let d_s = cold.manifest_record(&du.id, &du.key).unwrap().1;
+        let n_s = cold.manifest_record(&nu.id, &nu.key).unwrap().1;
+        assert!(d_s > 0.0 && n_s > 0.0);
+        assert_eq!(crate::bench::ablation::cold_cost(&cold, &cold.events()), (d_s, n_s));
+        // A later run reads the network back (twice) and never opens the dataset: the dataset's
+        // cost still counts, once, from its manifest.
+        let warm = Cache::new(tmp.path());
+        warm.get_or_build(&nu, || -> crate::error::Result<Blob> { panic!("built again") }).unwrap();
+        warm.get_or_build(&nu, || -> crate::error::Result<Blob> { panic!("built again") }).unwrap();
+        assert!(warm.events().iter().all(|e| e.id.kind == "nets"));
+        assert_eq!(crate::bench::ablation::cold_cost(&warm, &warm.events()), (d_s, n_s));
     }
 }
