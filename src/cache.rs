@@ -213,7 +213,28 @@ impl Cache {
 
     /// The directory of a unit.
     pub fn dir(&self, unit: &Unit) -> PathBuf {
-        self.root.join(&unit.id.kind).join(&unit.id.scene).join(format!("{}-{}", unit.id.name, unit.key))
+        self.dir_of(&unit.id, &unit.key)
+    }
+
+    /// The directory of the unit `id` of key `key`.
+    fn dir_of(&self, id: &UnitId, key: &str) -> PathBuf {
+        self.root.join(&id.kind).join(&id.scene).join(format!("{}-{key}", id.name))
+    }
+
+    /// The manifest of the unit `id` of key `key`, checked to be intact and that unit's; the error
+    /// says why not ("absent" when the unit's directory does not exist).
+    fn manifest(&self, id: &UnitId, key: &str) -> std::result::Result<Manifest, String> {
+        let dir = self.dir_of(id, key);
+        let bytes = match std::fs::read(dir.join(MANIFEST)) {
+            Ok(b) => b,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound && !dir.exists() => return Err("absent".into()),
+            Err(e) => return Err(format!("manifest.json: {e}")),
+        };
+        let m = decode_manifest(&bytes)?;
+        if m.format != FORMAT || m.key != key || m.id != *id {
+            return Err(format!("manifest.json names another unit ({} key {})", m.id, m.key));
+        }
+        Ok(m)
     }
 
     fn lock_path(&self, unit: &Unit) -> PathBuf {
@@ -261,9 +282,7 @@ impl Cache {
     /// The inputs and build seconds that the stored unit `id` of key `key` records in its
     /// manifest, without reading its files (None when it is absent, damaged or another unit's).
     pub fn manifest_record(&self, id: &UnitId, key: &str) -> Option<(serde_json::Value, f64)> {
-        let dir = self.root.join(&id.kind).join(&id.scene).join(format!("{}-{key}", id.name));
-        let m = decode_manifest(&std::fs::read(dir.join(MANIFEST)).ok()?).ok()?;
-        (m.format == FORMAT && m.key == key && m.id == *id).then_some((m.inputs, m.build_seconds))
+        self.manifest(id, key).ok().map(|m| (m.inputs, m.build_seconds))
     }
 
     /// Reads a unit back if it is present and intact; the error says why not (absent, damaged).
@@ -274,15 +293,7 @@ impl Cache {
     /// [`Cache::load`], with the seconds its build took.
     fn load_with_cost<T: Artefact>(&self, unit: &Unit) -> std::result::Result<(T, f64), String> {
         let dir = self.dir(unit);
-        let bytes = match std::fs::read(dir.join(MANIFEST)) {
-            Ok(b) => b,
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound && !dir.exists() => return Err("absent".into()),
-            Err(e) => return Err(format!("manifest.json: {e}")),
-        };
-        let m = decode_manifest(&bytes)?;
-        if m.format != FORMAT || m.key != unit.key || m.id != unit.id {
-            return Err(format!("manifest.json names another unit ({} key {})", m.id, m.key));
-        }
+        let m = self.manifest(&unit.id, &unit.key)?;
         for (name, sum) in &m.files {
             let data = std::fs::read(dir.join(name)).map_err(|e| format!("{name}: {e}"))?;
             if &sha256_hex(&data) != sum {

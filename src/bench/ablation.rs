@@ -257,12 +257,13 @@ pub(crate) fn cold_cost(cache: &Cache, events: &[crate::cache::Event]) -> (f64, 
     units.iter().fold((0.0, 0.0), |(c, t), ((id, _), s)| if id.kind == "datasets" { (c + s, t) } else { (c, t + s) })
 }
 
-/// The dataset unit (id, key) a stored network was trained on: its manifest's `dataset` key,
-/// under the name of the network's kind of data (`f-s0` → `D-s0`, `g-s0` → `E-s0`).
+/// The dataset unit (id, key) a stored network was trained on, from the `dataset`, `role` and
+/// `seed` its manifest records (as `units::network_unit` writes them), under the name
+/// `units::dataset_unit` gives it (`f`, seed 0 → `D-s0`; `g` → `E-s0`).
 fn dataset_of(cache: &Cache, net: &crate::cache::UnitId, key: &str) -> Option<(crate::cache::UnitId, String)> {
     let (inputs, _) = cache.manifest_record(net, key)?;
     let dataset_key = inputs.get("dataset")?.as_str()?.to_string();
-    let (role, seed) = net.name.split_once("-s")?;
+    let (role, seed) = (inputs.get("role")?.as_str()?, inputs.get("seed")?.as_u64()?);
     let kind = crate::bench::units::kind_of(role).ok()?;
     let id = crate::cache::UnitId {
         kind: "datasets".into(),

@@ -732,7 +732,7 @@ mod tests {
         }
         let tmp = tempfile::tempdir().unwrap();
         let du = Unit::new("datasets", "mug", "D-s0", serde_json::json!({ "trajectories": 50 }));
-        let nu = Unit::new("nets", "mug", "f-s0", serde_json::json!({ "dataset": du.key }));
+        let nu = Unit::new("nets", "mug", "f-s0", serde_json::json!({ "dataset": du.key, "role": "f", "seed": 0 }));
         let eu = Unit::new("episodes", "mug", "x", serde_json::json!({}));
         // A cold run builds the dataset, then the network, then an episode.
         let cold = Cache::new(tmp.path());
