@@ -417,7 +417,13 @@ fn signed(c: &Comparison) -> String {
         crate::report::stats::Verdict::DoesNotHold => "higher",
         crate::report::stats::Verdict::Inconclusive => "no significant difference",
     };
-    format!("{:+.1} [{:+.1}, {:+.1}], p = {} ({word})", c.effect, c.interval.0, c.interval.1, crate::report::fmt_p(c.p))
+    format!(
+        "{:+.1} [{:+.1}, {:+.1}], p {} ({word})",
+        c.effect,
+        c.interval.0,
+        c.interval.1,
+        crate::report::fmt_p_rel(c.p)
+    )
 }
 
 /// The factor's fused methods against Visual Servoing, level by level (empty for older runs,
@@ -709,10 +715,7 @@ mod tests {
             "{t}"
         );
         let table = fused_table(&d);
-        assert!(
-            table.contains("| 50 trajectories (*base*) | -3.0 [-3.0, -3.0], p = < 0.0001 (lower) | +2.0"),
-            "{table}"
-        );
+        assert!(table.contains("| 50 trajectories (*base*) | -3.0 [-3.0, -3.0], p < 0.0001 (lower) | +2.0"), "{table}");
         // Older runs compared none: no table, no line.
         let old = FactorSummary { levels: vec![level(50, 2.0, 1.0, 3.0)], ..d };
         assert!(fused_table(&old).is_empty() && fusion_by_size(&old).is_none());

@@ -136,7 +136,7 @@ pub fn comparison_text(c: &Comparison) -> String {
         c.unit,
         c.interval.0,
         c.interval.1,
-        if c.p < 1e-4 { "< 0.0001".to_string() } else { format!("= {}", fmt_p(c.p)) },
+        fmt_p_rel(c.p),
         c.test,
         c.pairs,
         if c.narrow() { NARROW } else { "" }
@@ -154,6 +154,15 @@ pub fn fmt_p(p: f64) -> String {
         format!("{p:.4}")
     } else {
         format!("{p:.2}")
+    }
+}
+
+/// A p value after "p": "< 0.0001" below the shown precision, "= 0.0123" otherwise.
+pub fn fmt_p_rel(p: f64) -> String {
+    if p < 1e-4 {
+        fmt_p(p)
+    } else {
+        format!("= {}", fmt_p(p))
     }
 }
 
