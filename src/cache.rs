@@ -257,16 +257,6 @@ impl Cache {
         (reused, ev.len() - reused)
     }
 
-    /// Build seconds summed per unit kind over every unit this run used, built or read back:
-    /// what the run would have cost from a cold cache (units built side by side each count).
-    pub fn build_seconds_by_kind(&self) -> Vec<(String, f64)> {
-        let mut by: BTreeMap<String, f64> = BTreeMap::new();
-        for e in self.events() {
-            *by.entry(e.id.kind.clone()).or_default() += e.build_seconds;
-        }
-        by.into_iter().collect()
-    }
-
     fn record(&self, unit: &Unit, outcome: Outcome, t: Instant, build_seconds: f64) {
         if let Ok(mut e) = self.events.lock() {
             e.push(Event {
@@ -501,7 +491,7 @@ mod tests {
         assert_eq!(ev[0].outcome, Outcome::Reused);
         assert_eq!(ev[0].build_seconds, built);
         assert!(ev[0].seconds < built);
-        let by = later.build_seconds_by_kind();
+        let by = crate::bench::cold_seconds(&later, &later.events());
         assert_eq!(by.len(), 1);
         assert_eq!(by[0].0, "things");
         assert!((by[0].1 - built - ev[1].build_seconds).abs() < 1e-12);

@@ -165,7 +165,14 @@ fn quick_run_has_every_row_and_resumes_after_a_kill() {
     };
     assert!(!header(out_a).contains("read back"), "{}", header(out_a));
     let h = header(&out_b);
-    assert!(h.contains("were read back, not rebuilt: building all of them took") && h.contains("nets "), "{h}");
+    // Its networks were read back without their datasets, whose cost still counts (from their manifests).
+    assert!(
+        h.contains(
+            "were read back, not rebuilt: building all of them, with the datasets of the networks among them, took"
+        ) && h.contains("nets ")
+            && h.contains("datasets "),
+        "{h}"
+    );
     // Whole records, not only percentages: every file but its provenance is identical.
     assert_eq!(tables(out_a), tables(&out_b), "resumed run differs from the uninterrupted one");
 }

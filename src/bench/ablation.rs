@@ -236,41 +236,11 @@ pub struct LevelRun {
 }
 
 /// The (collect, train) build seconds of the distinct dataset and network units in `events`, and
-/// of the dataset of every network there: a network read back from the cache never opens its
-/// dataset, so that dataset's cost comes from its manifest, found by the key the network's
-/// manifest names.
+/// of the dataset of every network there ([`crate::bench::cold_seconds`]).
 pub(crate) fn cold_cost(cache: &Cache, events: &[crate::cache::Event]) -> (f64, f64) {
-    use crate::cache::UnitId;
-    let mut units: std::collections::BTreeMap<(UnitId, String), f64> = std::collections::BTreeMap::new();
-    for e in events.iter().filter(|e| e.id.kind == "datasets" || e.id.kind == "nets") {
-        units.entry((e.id.clone(), e.key.clone())).or_insert(e.build_seconds);
-    }
-    let nets: Vec<(UnitId, String)> = units.keys().filter(|(id, _)| id.kind == "nets").cloned().collect();
-    for (id, key) in nets {
-        let Some(d) = dataset_of(cache, &id, &key) else { continue };
-        if let std::collections::btree_map::Entry::Vacant(v) = units.entry(d) {
-            if let Some((_, s)) = cache.manifest_record(&v.key().0, &v.key().1) {
-                v.insert(s);
-            }
-        }
-    }
-    units.iter().fold((0.0, 0.0), |(c, t), ((id, _), s)| if id.kind == "datasets" { (c + s, t) } else { (c, t + s) })
-}
-
-/// The dataset unit (id, key) a stored network was trained on, from the `dataset`, `role` and
-/// `seed` its manifest records (as `units::network_unit` writes them), under the name
-/// `units::dataset_unit` gives it (`f`, seed 0 → `D-s0`; `g` → `E-s0`).
-fn dataset_of(cache: &Cache, net: &crate::cache::UnitId, key: &str) -> Option<(crate::cache::UnitId, String)> {
-    let (inputs, _) = cache.manifest_record(net, key)?;
-    let dataset_key = inputs.get("dataset")?.as_str()?.to_string();
-    let (role, seed) = (inputs.get("role")?.as_str()?, inputs.get("seed")?.as_u64()?);
-    let kind = crate::bench::units::kind_of(role).ok()?;
-    let id = crate::cache::UnitId {
-        kind: "datasets".into(),
-        scene: net.scene.clone(),
-        name: format!("{}-s{seed}", kind.name()),
-    };
-    Some((id, dataset_key))
+    let by = crate::bench::cold_seconds(cache, events);
+    let of = |kind: &str| by.iter().find(|(k, _)| k == kind).map_or(0.0, |(_, s)| *s);
+    (of("datasets"), of("nets"))
 }
 
 /// A factor's runs.

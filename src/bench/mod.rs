@@ -31,3 +31,51 @@ impl Hooks<'static> {
         Hooks { stage: &|_| {}, episode: &|_, _| {}, collect: &|_, _| {}, epoch: &|_, _, _, _| {} }
     }
 }
+
+/// What the units in `events` cost to build, s, per kind ("datasets", "episodes", "nets", …):
+/// each distinct unit (id and key) once, from its build time whether built here or read back,
+/// plus the dataset of every network there. A network read back from the cache never opens its
+/// dataset, so that dataset's cost comes from its own manifest, found by the key the network's
+/// manifest names. So a run's cold cost is known however much of it the cache already held.
+pub fn cold_seconds(cache: &crate::cache::Cache, events: &[crate::cache::Event]) -> Vec<(String, f64)> {
+    use crate::cache::UnitId;
+    use std::collections::btree_map::Entry;
+    let mut units: std::collections::BTreeMap<(UnitId, String), f64> = std::collections::BTreeMap::new();
+    for e in events {
+        units.entry((e.id.clone(), e.key.clone())).or_insert(e.build_seconds);
+    }
+    let nets: Vec<(UnitId, String)> = units.keys().filter(|(id, _)| id.kind == "nets").cloned().collect();
+    for (id, key) in nets {
+        let Some(d) = dataset_of(cache, &id, &key) else { continue };
+        if let Entry::Vacant(v) = units.entry(d) {
+            if let Some((_, s)) = cache.manifest_record(&v.key().0, &v.key().1) {
+                v.insert(s);
+            }
+        }
+    }
+    let mut by: std::collections::BTreeMap<String, f64> = std::collections::BTreeMap::new();
+    for ((id, _), s) in units {
+        *by.entry(id.kind).or_default() += s;
+    }
+    by.into_iter().collect()
+}
+
+/// The dataset unit (id, key) a stored network was trained on, from the `dataset`, `role` and
+/// `seed` its manifest records (as `units::network_unit` writes them), under the name
+/// `units::dataset_unit` gives it (`f`, seed 0 → `D-s0`; `g` → `E-s0`).
+fn dataset_of(
+    cache: &crate::cache::Cache,
+    net: &crate::cache::UnitId,
+    key: &str,
+) -> Option<(crate::cache::UnitId, String)> {
+    let (inputs, _) = cache.manifest_record(net, key)?;
+    let dataset_key = inputs.get("dataset")?.as_str()?.to_string();
+    let (role, seed) = (inputs.get("role")?.as_str()?, inputs.get("seed")?.as_u64()?);
+    let kind = units::kind_of(role).ok()?;
+    let id = crate::cache::UnitId {
+        kind: "datasets".into(),
+        scene: net.scene.clone(),
+        name: format!("{}-s{seed}", kind.name()),
+    };
+    Some((id, dataset_key))
+}

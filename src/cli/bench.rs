@@ -187,7 +187,7 @@ fn provenance(mut p: Provenance, stages: &[(String, f64)], t0: Instant, cache: &
     p.stages = stages.to_vec();
     p.wall_time_s = t0.elapsed().as_secs_f64();
     (p.units_reused, p.units_built) = cache.counts();
-    p.build_s = cache.build_seconds_by_kind();
+    p.build_s = crate::bench::cold_seconds(cache, &cache.events());
     p
 }
 

@@ -757,5 +757,13 @@ mod tests {
         warm.get_or_build(&nu, || -> crate::error::Result<Blob> { panic!("built again") }).unwrap();
         assert!(warm.events().iter().all(|e| e.id.kind == "nets"));
         assert_eq!(crate::bench::ablation::cold_cost(&warm, &warm.events()), (d_s, n_s));
+        // A bench's header counts the same way, per kind, episodes too.
+        let e_s = cold.manifest_record(&eu.id, &eu.key).unwrap().1;
+        let all = crate::bench::cold_seconds(&cold, &cold.events());
+        assert_eq!(all, vec![("datasets".into(), d_s), ("episodes".into(), e_s), ("nets".into(), n_s)]);
+        assert_eq!(
+            crate::bench::cold_seconds(&warm, &warm.events()),
+            vec![("datasets".into(), d_s), ("nets".into(), n_s)]
+        );
     }
 }

@@ -179,7 +179,8 @@ impl Provenance {
         }
     }
 
-    /// For a run that read units back: what building all its units took, per kind (empty
+    /// For a run that read units back: what building all its units took, per kind, the datasets
+    /// of its networks included ([`crate::bench::cold_seconds`]) (empty
     /// when it built everything itself, whose cost the wall time already says).
     pub fn build_cost_text(&self) -> String {
         let total: f64 = self.build_s.iter().map(|(_, t)| t).sum();
@@ -188,8 +189,8 @@ impl Provenance {
         }
         let kinds: Vec<String> = self.build_s.iter().map(|(k, t)| format!("{k} {t:.0} s")).collect();
         format!(
-            " {} of its {} cache units were read back, not rebuilt: building all of them took {total:.0} s ({}; units \
-             built side by side each count).",
+            " {} of its {} cache units were read back, not rebuilt: building all of them, with the datasets of the \
+             networks among them, took {total:.0} s ({}; units built side by side each count).",
             self.units_reused,
             self.units_reused + self.units_built,
             kinds.join(", ")
