@@ -13,7 +13,8 @@ cargo run --release -- bench imitation
 cargo run --release -- bench imitation --pose-range centre
 cargo run --release -- readings results/reaching.json results/reaching-centre.json --stem reaching-readings
 cargo run --release -- readings results/imitation.json results/imitation-centre.json --stem imitation-readings
-cargo run --release -- bench ablation   # about an hour on 2 cores
+cargo run --release -- bench ablation --factors d-size,schedule,budget,width,jitter,mc-k,e-size,input   # about 1.5 h on 2 cores
+cargo run --release -- bench ablation --factors d-size,schedule,budget,width,jitter,mc-k,e-size,input --pose-range centre --out results/ablation-centre   # episodes only
 # What the verdicts depend on: D's start sampling and the simulator's realism, under both readings.
 cargo run --release -- bench ablation --factors d-start --out results/ablation-d-start
 cargo run --release -- bench ablation --factors d-start --pose-range centre --out results/ablation-d-start-centre
