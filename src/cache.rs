@@ -250,11 +250,16 @@ impl Cache {
         self.events.lock().map(|e| e.clone()).unwrap_or_default()
     }
 
-    /// Counts of (reused, built or rebuilt) units so far.
+    /// Counts of (reused, built or rebuilt) distinct units (id and key) so far: a unit asked for
+    /// twice in one run (an ablation's base level, shared by every factor) counts once, as built
+    /// when any of its asks built it.
     pub fn counts(&self) -> (usize, usize) {
-        let ev = self.events();
-        let reused = ev.iter().filter(|e| e.outcome == Outcome::Reused).count();
-        (reused, ev.len() - reused)
+        let mut built: BTreeMap<(UnitId, String), bool> = BTreeMap::new();
+        for e in self.events() {
+            *built.entry((e.id, e.key)).or_default() |= e.outcome != Outcome::Reused;
+        }
+        let b = built.values().filter(|&&b| b).count();
+        (built.len() - b, b)
     }
 
     fn record(&self, unit: &Unit, outcome: Outcome, t: Instant, build_seconds: f64) {
@@ -469,6 +474,24 @@ mod tests {
 
     fn unit(x: u64) -> Unit {
         Unit::new("things", "scene", "v", serde_json::json!({ "x": x }))
+    }
+
+    #[test]
+    fn counts_name_each_unit_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let c = Cache::new(dir.path());
+        for _ in 0..3 {
+            let _: Value = c.get_or_build(&unit(1), || Ok(Value(vec![1.0]))).unwrap();
+        }
+        let _: Value = c.get_or_build(&unit(2), || Ok(Value(vec![2.0]))).unwrap();
+        assert_eq!(c.events().len(), 4);
+        // unit 1 was built once and read back twice: one built unit, not one built and two reused.
+        assert_eq!(c.counts(), (0, 2));
+        let later = Cache::new(dir.path());
+        for x in [1, 1, 2, 3] {
+            let _: Value = later.get_or_build(&unit(x), || Ok(Value(vec![3.0]))).unwrap();
+        }
+        assert_eq!(later.counts(), (2, 1));
     }
 
     #[test]

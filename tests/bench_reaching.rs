@@ -60,9 +60,10 @@ fn quick_reaching_bench_writes_every_method() {
         assert!(e.pos_mm <= 1.0 && e.ori_deg <= 0.2, "Oracle error {:.3} mm / {:.3}°", e.pos_mm, e.ori_deg);
     }
     // A rerun on the same cache builds nothing and gives the same records.
-    let (_, built) = cache.counts();
+    let builds = |c: &Cache| c.events().iter().filter(|e| e.outcome != c2f::cache::Outcome::Reused).count();
+    let built = builds(&cache);
     let again = run(&cfg, &opts, &cache, &Hooks::silent()).unwrap().unwrap();
-    assert_eq!(cache.counts().1, built, "a warm rerun built units");
+    assert_eq!(builds(&cache), built, "a warm rerun built units");
     let ser = |r: &c2f::bench::reaching::ReachingRun| serde_json::to_string(&r.episodes).unwrap();
     assert_eq!(ser(&r), ser(&again));
     // Two training seeds: seed 3's episodes unchanged, seed 4's on the same poses.
