@@ -317,7 +317,8 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
          pose against the true bottleneck), mean over objects with a 95 % hierarchical bootstrap interval (training \
          seeds, then poses within each object; the objects are strata, not resampled); *vs base*: each method's \
          position error, the level minus the base level on the same poses, with its interval and stratified \
-         sign-flip p. f val: f's validation RMS x mm, y mm, yaw °; f at h, g at h (factors that change g): each network's \
+         sign-flip p (*narrow*: p < 0.05, but the interval, which resamples training seeds, then poses, holds 0: \
+         the poses agree, the training seeds do not). f val: f's validation RMS x mm, y mm, yaw °; f at h, g at h (factors that change g): each network's \
          RMS x mm, y mm, yaw ° on the at-h check's 100 held-out views at the bottleneck height; built here: the \
          collection and training this run did for the level (0 where its datasets and networks were read back from \
          the cache, as the base level's are after its first factor); cold cost (newer runs): what the level's datasets and \
@@ -393,7 +394,7 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
                 }
             }
             let vs: Vec<String> =
-                l.against_base.iter().zip(&names).map(|(c, m)| format!("{m}: {}", signed(c))).collect();
+                l.against_base.iter().zip(&names).map(|(c, m)| format!("{m}: {}", flagged(c))).collect();
             let vs = if vs.is_empty() { "–".to_string() } else { vs.join("; ") };
             s.push_str(&format!("{vs} | "));
             if cold {
@@ -411,6 +412,11 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
 }
 
 /// A paired difference with its interval, p and direction: "+1.2 [+0.3, +2.0], p = 0.01 (higher)".
+/// [`signed`], marked `narrow` where the test and the interval disagree ([`Comparison::narrow`]).
+fn flagged(c: &Comparison) -> String {
+    format!("{}{}", signed(c), if c.narrow() { ", narrow" } else { "" })
+}
+
 fn signed(c: &Comparison) -> String {
     let word = match c.verdict {
         crate::report::stats::Verdict::Holds => "lower",
@@ -442,8 +448,7 @@ fn fused_table(f: &FactorSummary) -> String {
         " --- |".repeat(1 + names.len())
     );
     for l in f.levels.iter().filter(|l| !l.against_vs.is_empty()) {
-        let cells: Vec<String> =
-            l.against_vs.iter().map(|c| format!("{}{}", signed(c), if c.narrow() { ", narrow" } else { "" })).collect();
+        let cells: Vec<String> = l.against_vs.iter().map(flagged).collect();
         s.push_str(&format!("| {}{} | {} |\n", l.label, if l.base { " (*base*)" } else { "" }, cells.join(" | ")));
     }
     s.push('\n');
@@ -659,6 +664,39 @@ mod tests {
         assert!(t.contains("stays above it up to 100 trajectories") && t.contains("still lowers it"), "{t}");
         let (d, f) = curve(vec![level(50, 18.0, 13.0, 25.0), level(100, 11.0, 7.0, 18.0)], Verdict::Inconclusive);
         assert!(against_paper(&d, &f, &objects).unwrap().contains("no longer lowers it significantly"));
+    }
+
+    #[test]
+    fn a_level_against_the_base_is_marked_narrow_where_the_seeds_disagree() {
+        // The author's width, 3 seeds: one network failed, so the poses agree (p < 0.05) while the
+        // seed-resampled interval holds 0.
+        let c = Comparison {
+            what: "Visual Servoing position error".into(),
+            effect: 12.9,
+            unit: "mm".into(),
+            interval: (-0.9, 38.8),
+            p: 0.0005,
+            test: "sign-flip permutation".into(),
+            pairs: 60,
+            verdict: Verdict::DoesNotHold,
+        };
+        let mut l = level(100, 17.6, 4.7, 42.4);
+        l.against_base = vec![c.clone()];
+        let d = FactorSummary { name: "width".into(), what: String::new(), levels: vec![level(50, 4.7, 3.6, 5.9), l] };
+        let r = AblationReport {
+            provenance: Provenance::new(&crate::config::Config::default(), 0, &[0, 1, 2]),
+            objects: vec!["mug".into(), "kettle".into()],
+            poses: 10,
+            seeds: vec![0, 1, 2],
+            factors: vec![d],
+            findings: vec![],
+            pose_range: None,
+        };
+        let md = markdown(&r, "ablations");
+        assert!(md.contains("Filtering (Prior): +12.9 [-0.9, +38.8], p = 0.0005 (higher), narrow |"), "{md}");
+        // Every seed agreeing: no mark.
+        let firm = Comparison { interval: (5.0, 20.0), ..c };
+        assert_eq!(flagged(&firm), signed(&firm));
     }
 
     #[test]
