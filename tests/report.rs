@@ -35,19 +35,16 @@ fn table_rows(md: &str) -> Vec<&str> {
 #[test]
 fn rendering_a_committed_result_again_keeps_every_number() {
     let results = root().join("results");
-    // Every result's JSON, in results/ and one folder below it (results/ablation-schedule/ ...).
+    // Every result's JSON, in results/ and every folder below it (results/ablation-schedule/,
+    // results/ablation-width/per-seed-author/ ...).
     let mut jsons = Vec::new();
     let mut dirs = vec![results.clone()];
-    for e in std::fs::read_dir(&results).unwrap() {
-        let p = e.unwrap().path();
-        if p.is_dir() {
-            dirs.push(p);
-        }
-    }
-    for d in &dirs {
-        for e in std::fs::read_dir(d).unwrap() {
+    while let Some(d) = dirs.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
             let p = e.unwrap().path();
-            if p.extension().is_some_and(|e| e == "json") {
+            if p.is_dir() {
+                dirs.push(p);
+            } else if p.extension().is_some_and(|e| e == "json") {
                 jsons.push(p);
             }
         }
