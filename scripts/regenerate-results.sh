@@ -25,6 +25,13 @@ cargo run --release -- bench ablation --factors d-size --full --seeds 3 --out re
 cargo run --release -- bench ablation --factors d-size --full --seeds 3 --pose-range centre --out results/ablation-d-size-centre
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
+cargo run --release -- bench ablation --factors width --seeds 3 --out results/ablation-width
+cargo run --release -- bench ablation --factors width --seeds 3 --pose-range centre --out results/ablation-width-centre   # episodes only
+for w in author base; do   # the width factor's two levels, per training seed (episodes only: read from the cache)
+  cfg=(); [ "$w" = author ] && cfg=(--config assets/configs/author-width.yaml)
+  cargo run --release -- bench reaching ${cfg[@]+"${cfg[@]}"} --objects mug,kettle --poses 10 --seeds 3 \
+    --methods oracle,visual-servoing,first-image,filtering-prior,filtering-dropout --out "results/ablation-width/per-seed-$w"
+done
 # The thorough runs (hours on 2 cores; every unit is cached, so they resume). Table II's: 3 training seeds
 # × 30 poses (`--seeds 0,1` first, then `--seeds 3`, reuses the first two seeds' units).
 cargo run --release -- bench imitation --thorough --seeds 3 --poses 30
