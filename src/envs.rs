@@ -65,7 +65,7 @@ impl Default for EnvOptions {
 
 /// What the environment holds: a reaching object or a task.
 enum Kind {
-    Reach { world: World, setup: ReachSetup, b_obj: Pose },
+    Reach { world: Box<World>, setup: ReachSetup, b_obj: Pose },
     Task { env: Box<TaskEnv>, setup: TaskSetup },
 }
 
@@ -197,7 +197,7 @@ impl Env {
         reach::check_size(&name, &reach::extent(&world)?, &cfg.task_space)?;
         let setup = ReachSetup::new(obj, &cfg.world(), crate::seeds::bottleneck(opts.bottleneck_seed, &name))?;
         let b_obj = reach::object_pose(&world)?.inverse() * setup.bottleneck();
-        Ok((Kind::Reach { world, setup, b_obj }, name))
+        Ok((Kind::Reach { world: Box::new(world), setup, b_obj }, name))
     }
 
     /// The environment's name (the task's or the object's).

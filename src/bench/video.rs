@@ -229,91 +229,6 @@ fn phase_at(phases: &[Phase], i: usize) -> [u8; 3] {
     phases.iter().rev().find(|p| p.from <= i).map_or([128; 3], |p| p.colour)
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A 40×30 frame: grey, a red square at `x`, a blue stripe that never moves.
-    fn frame(x: usize) -> Vec<u8> {
-        let (w, h) = (40, 30);
-        let mut f = vec![128u8; w * h * 3];
-        for y in 0..h {
-            for c in 0..w {
-                let px = if (x..x + 6).contains(&c) && (10..16).contains(&y) {
-                    [220, 30, 30]
-                } else if y >= 26 {
-                    [30, 30, 220]
-                } else {
-                    [128, 128, 128]
-                };
-                f[(y * w + c) * 3..][..3].copy_from_slice(&px);
-            }
-        }
-        f
-    }
-
-    /// Composites the decoded GIF frame by frame; returns each frame's (mean, worst) error
-    /// against `frames` and whether every later frame was cropped.
-    fn decode_errors(frames: &[Vec<u8>]) -> (Vec<(f64, u8)>, bool) {
-        let bytes = encode_gif(40, 30, frames.len(), |i| Ok(frames[i].clone())).unwrap();
-        let mut opts = gif::DecodeOptions::new();
-        opts.set_color_output(gif::ColorOutput::Indexed);
-        let mut d = opts.read_info(&bytes[..]).unwrap();
-        let palette = d.global_palette().unwrap().to_vec();
-        let mut canvas = vec![0u8; 40 * 30 * 3];
-        let (mut errs, mut cropped) = (Vec::new(), true);
-        while let Some(f) = d.read_next_frame().unwrap() {
-            for y in 0..f.height as usize {
-                for x in 0..f.width as usize {
-                    let i = f.buffer[y * f.width as usize + x];
-                    if Some(i) != f.transparent {
-                        let k = ((f.top as usize + y) * 40 + f.left as usize + x) * 3;
-                        canvas[k..k + 3].copy_from_slice(&palette[i as usize * 3..][..3]);
-                    }
-                }
-            }
-            let n = errs.len();
-            let d: Vec<u8> = canvas.iter().zip(&frames[n]).map(|(a, b)| a.abs_diff(*b)).collect();
-            errs.push((d.iter().map(|&v| v as f64).sum::<f64>() / d.len() as f64, *d.iter().max().unwrap()));
-            cropped &= n == 0 || f.width < 40 || f.height < 30;
-        }
-        (errs, cropped)
-    }
-
-    #[test]
-    fn the_gif_composites_back_to_every_frame() {
-        // Few colours: the palette is exact, so is every composited frame.
-        let frames: Vec<Vec<u8>> = (0..12).map(|i| frame(2 * i)).chain([frame(22), frame(22)]).collect();
-        let (errs, cropped) = decode_errors(&frames);
-        assert_eq!(errs.len(), frames.len());
-        assert!(errs.iter().all(|&(_, worst)| worst == 0), "{errs:?}");
-        assert!(cropped, "a later frame is not cropped to what changed");
-        // Thousands of colours (a gradient under the square): a learnt palette, as close on the
-        // last frame as on the first (differencing adds no error of its own).
-        let graded: Vec<Vec<u8>> = frames
-            .iter()
-            .map(|f| {
-                let mut g = f.clone();
-                for (k, px) in g.chunks_exact_mut(3).enumerate() {
-                    if px[0] == 128 {
-                        px.copy_from_slice(&[(k % 40 * 6) as u8, (k / 40 * 8) as u8, 100]);
-                    }
-                }
-                g
-            })
-            .collect();
-        // A colour only in a frame the palette's sample skipped (frame 1 of 14: every second
-        // frame is sampled) is drawn in the nearest colour the sample had.
-        let mut odd = frames.clone();
-        odd[1][..3].copy_from_slice(&[200, 40, 40]);
-        let (errs, _) = decode_errors(&odd);
-        assert_eq!(errs[1].1, 20, "{errs:?}");
-        let (errs, _) = decode_errors(&graded);
-        assert_eq!(errs.len(), graded.len());
-        assert!(errs[0].0 < 8.0 && errs.iter().all(|&(mean, _)| mean <= errs[0].0 + 0.5), "{errs:?}");
-    }
-}
-
 /// The `--record` observer of one episode: a PNG strip (third-person view above the wrist view at
 /// each key moment) and, from the states the world records meanwhile, a GIF, both at `stem`.
 /// Its third-person camera is made once per worker and lent to each episode.
@@ -401,4 +316,89 @@ fn save_strip(path: &Path, frames: &[(String, Image, Image)]) -> Result<()> {
         }
     }
     strip.save_png(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 40×30 frame: grey, a red square at `x`, a blue stripe that never moves.
+    fn frame(x: usize) -> Vec<u8> {
+        let (w, h) = (40, 30);
+        let mut f = vec![128u8; w * h * 3];
+        for y in 0..h {
+            for c in 0..w {
+                let px = if (x..x + 6).contains(&c) && (10..16).contains(&y) {
+                    [220, 30, 30]
+                } else if y >= 26 {
+                    [30, 30, 220]
+                } else {
+                    [128, 128, 128]
+                };
+                f[(y * w + c) * 3..][..3].copy_from_slice(&px);
+            }
+        }
+        f
+    }
+
+    /// Composites the decoded GIF frame by frame; returns each frame's (mean, worst) error
+    /// against `frames` and whether every later frame was cropped.
+    fn decode_errors(frames: &[Vec<u8>]) -> (Vec<(f64, u8)>, bool) {
+        let bytes = encode_gif(40, 30, frames.len(), |i| Ok(frames[i].clone())).unwrap();
+        let mut opts = gif::DecodeOptions::new();
+        opts.set_color_output(gif::ColorOutput::Indexed);
+        let mut d = opts.read_info(&bytes[..]).unwrap();
+        let palette = d.global_palette().unwrap().to_vec();
+        let mut canvas = vec![0u8; 40 * 30 * 3];
+        let (mut errs, mut cropped) = (Vec::new(), true);
+        while let Some(f) = d.read_next_frame().unwrap() {
+            for y in 0..f.height as usize {
+                for x in 0..f.width as usize {
+                    let i = f.buffer[y * f.width as usize + x];
+                    if Some(i) != f.transparent {
+                        let k = ((f.top as usize + y) * 40 + f.left as usize + x) * 3;
+                        canvas[k..k + 3].copy_from_slice(&palette[i as usize * 3..][..3]);
+                    }
+                }
+            }
+            let n = errs.len();
+            let d: Vec<u8> = canvas.iter().zip(&frames[n]).map(|(a, b)| a.abs_diff(*b)).collect();
+            errs.push((d.iter().map(|&v| v as f64).sum::<f64>() / d.len() as f64, *d.iter().max().unwrap()));
+            cropped &= n == 0 || f.width < 40 || f.height < 30;
+        }
+        (errs, cropped)
+    }
+
+    #[test]
+    fn the_gif_composites_back_to_every_frame() {
+        // Few colours: the palette is exact, so is every composited frame.
+        let frames: Vec<Vec<u8>> = (0..12).map(|i| frame(2 * i)).chain([frame(22), frame(22)]).collect();
+        let (errs, cropped) = decode_errors(&frames);
+        assert_eq!(errs.len(), frames.len());
+        assert!(errs.iter().all(|&(_, worst)| worst == 0), "{errs:?}");
+        assert!(cropped, "a later frame is not cropped to what changed");
+        // Thousands of colours (a gradient under the square): a learnt palette, as close on the
+        // last frame as on the first (differencing adds no error of its own).
+        let graded: Vec<Vec<u8>> = frames
+            .iter()
+            .map(|f| {
+                let mut g = f.clone();
+                for (k, px) in g.chunks_exact_mut(3).enumerate() {
+                    if px[0] == 128 {
+                        px.copy_from_slice(&[(k % 40 * 6) as u8, (k / 40 * 8) as u8, 100]);
+                    }
+                }
+                g
+            })
+            .collect();
+        // A colour only in a frame the palette's sample skipped (frame 1 of 14: every second
+        // frame is sampled) is drawn in the nearest colour the sample had.
+        let mut odd = frames.clone();
+        odd[1][..3].copy_from_slice(&[200, 40, 40]);
+        let (errs, _) = decode_errors(&odd);
+        assert_eq!(errs[1].1, 20, "{errs:?}");
+        let (errs, _) = decode_errors(&graded);
+        assert_eq!(errs.len(), graded.len());
+        assert!(errs[0].0 < 8.0 && errs.iter().all(|&(mean, _)| mean <= errs[0].0 + 0.5), "{errs:?}");
+    }
 }

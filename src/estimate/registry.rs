@@ -26,13 +26,16 @@ impl Context {
     }
 }
 
+/// A constructor that may close over state: a fresh estimator per call, from any thread.
+pub type Factory = dyn Fn(&Context) -> Box<dyn Estimator + Send> + Send + Sync;
+
 /// How a method builds a fresh estimator: a plain function (the registry's own lines) or a
 /// closure over a user's object ([`register`]).
 pub enum Builder {
     /// A registry line's constructor.
     Fn(fn(&Context) -> Box<dyn Estimator + Send>),
     /// A user's constructor (e.g. a Python estimator's factory).
-    Dyn(Box<dyn Fn(&Context) -> Box<dyn Estimator + Send> + Send + Sync>),
+    Dyn(Box<Factory>),
 }
 
 /// One method: identity, needs, code and constructor.
@@ -89,7 +92,7 @@ pub struct UserMethod {
     /// A fingerprint of its code and state: a change reruns its episodes, and only its.
     pub fingerprint: String,
     /// A fresh estimator (called once per episode, from any thread).
-    pub build: Box<dyn Fn(&Context) -> Box<dyn Estimator + Send> + Send + Sync>,
+    pub build: Box<Factory>,
 }
 
 /// Methods registered at run time, after [`REGISTRY`]'s (each leaked once: a process registers

@@ -179,8 +179,8 @@ pub fn compare(old: &Path, new: &Path, margins: Margins) -> Result<Equivalence> 
                 / pairs.len().max(1) as f64,
         }
     };
-    let metrics: [(&str, fn(&Episode) -> f64, f64); 2] =
-        [("position (mm)", |e| e.pos_mm, margins.mm), ("yaw (deg)", |e| e.ori_deg, margins.deg)];
+    type Metric = (&'static str, fn(&Episode) -> f64, f64);
+    let metrics: [Metric; 2] = [("position (mm)", |e| e.pos_mm, margins.mm), ("yaw (deg)", |e| e.ori_deg, margins.deg)];
     let mut tests = Vec::new();
     for m in &methods {
         let sel: Vec<&(&Episode, &Episode)> = matched.iter().filter(|(o, _)| &o.method == m).collect();
