@@ -393,6 +393,35 @@ fn messages_name_the_real_fault_once() {
 }
 
 #[test]
+fn a_run_stopped_and_continued_is_not_called_stalled() {
+    // A run held by SIGSTOP (a job shell's ^Z, a paused queue) for three times the stall limit,
+    // then continued: the watchdog must not count the time it was stopped as a stall.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_c2f"))
+        .args(["bench", "reaching", "--objects", "mug", "--quick", "--methods", "oracle", "--out"])
+        .arg(&out)
+        .arg("--cache")
+        .arg(dir.path().join("cache"))
+        .env("C2F_STALL_S", "6")
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(1500));
+    assert!(child.try_wait().unwrap().is_none(), "the run ended before it could be stopped");
+    let pid = child.id() as libc::pid_t;
+    // SAFETY: signalling our own child, which has not been waited for, so its pid is still its own.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGSTOP) }, 0);
+    std::thread::sleep(Duration::from_secs(18));
+    // SAFETY: as above.
+    assert_eq!(unsafe { libc::kill(pid, libc::SIGCONT) }, 0);
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "a continued run stopped: {}", stderr(&o));
+    assert!(out.join("reaching.md").exists(), "no table after the run was continued");
+}
+
+#[test]
 fn a_stage_that_makes_no_progress_stops_the_run_and_writes_no_table() {
     // A stall limit far below one trajectory's collection (≥ 0.1 s) stands in for a stage that
     // hangs: the watchdog must stop the run, name the stage and the limit, and write no table.

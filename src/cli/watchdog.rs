@@ -40,13 +40,21 @@ impl Watchdog {
         let (l, s) = (last.clone(), stop.clone());
         let tick = (limit / 4).clamp(Duration::from_millis(5), Duration::from_secs(5));
         std::thread::spawn(move || {
+            let mut woke = Instant::now();
             while !s.load(Ordering::Relaxed) {
                 std::thread::sleep(tick);
+                let now = Instant::now();
+                let away = suspended(now - woke, tick);
+                woke = now;
                 let mut g = l.lock().unwrap_or_else(|e| e.into_inner());
                 if crate::cache::waiting() {
-                    g.0 = Instant::now();
+                    g.0 = now;
                     continue;
                 }
+                // A process that did not run (stopped by SIGSTOP or a job shell's ^Z, a laptop
+                // suspended under a clock that counts it) made no progress because it was not let
+                // to: that time is not the run's stall.
+                g.0 = (g.0 + away).min(now);
                 if g.0.elapsed() > limit && !s.load(Ordering::Relaxed) {
                     eprintln!(
                         "error: no progress for {:.0} s in stage \"{}\": the run is stopped and no table is written. A \
@@ -78,8 +86,32 @@ impl Watchdog {
     }
 }
 
+/// How long a watchdog that slept `slept` for a `tick` was kept from running: the oversleep past
+/// a slack of one more tick (at least 1 s), which a busy machine's scheduler never reaches.
+fn suspended(slept: Duration, tick: Duration) -> Duration {
+    slept.saturating_sub(tick + tick.max(Duration::from_secs(1)))
+}
+
 impl Drop for Watchdog {
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_an_oversleep_past_the_slack_counts_as_suspended() {
+        let t = Duration::from_secs(5);
+        assert_eq!(suspended(Duration::from_millis(5010), t), Duration::ZERO);
+        assert_eq!(suspended(Duration::from_secs(10), t), Duration::ZERO);
+        // Stopped for an hour: all but the slack is forgiven.
+        assert_eq!(suspended(Duration::from_secs(3610), t), Duration::from_secs(3600));
+        // Short ticks keep a slack of 1 s.
+        let t = Duration::from_millis(5);
+        assert_eq!(suspended(Duration::from_millis(900), t), Duration::ZERO);
+        assert_eq!(suspended(Duration::from_millis(3005), t), Duration::from_secs(2));
     }
 }
