@@ -668,10 +668,11 @@ mod tests {
 
     #[test]
     fn a_level_against_the_base_is_marked_narrow_where_the_seeds_disagree() {
-        // The author's width, 3 seeds: one network failed, so the poses agree (p < 0.05) while the
+        // The numbers of the author's width over 3 seeds (Visual Servoing there; this fixture's one
+        // method is Filtering (Prior)): one network failed, so the poses agree (p < 0.05) while the
         // seed-resampled interval holds 0.
         let c = Comparison {
-            what: "Visual Servoing position error".into(),
+            what: format!("{} position error", crate::estimate::Method::FilteringPrior.name()),
             effect: 12.9,
             unit: "mm".into(),
             interval: (-0.9, 38.8),
