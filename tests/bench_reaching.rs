@@ -128,3 +128,83 @@ fn ablation_writes_its_four_files_with_every_level() {
     assert_eq!(bad.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&bad.stderr).contains("d-size"), "{}", String::from_utf8_lossy(&bad.stderr));
 }
+
+/// `c2f bench ablation` over ARGS into OUT with CACHE, which must succeed.
+fn ablation_run(args: &[&str], out: &std::path::Path, cache: &std::path::Path) {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_c2f"))
+        .args(["bench", "ablation", "--quick", "--objects", "stapler", "--factors", "jitter,mc-k"])
+        .args(args)
+        .arg("--out")
+        .arg(out)
+        .arg("--cache")
+        .arg(cache)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{args:?}: {}", String::from_utf8_lossy(&o.stderr));
+}
+
+fn json(path: std::path::PathBuf) -> serde_json::Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+#[test]
+fn training_seeds_run_apart_combine_into_the_report_of_one_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |n: &str| dir.path().join(n);
+    // Seed 0 and seed 1 each on its own cache (two machines), then both in one run.
+    ablation_run(&["--seeds", "1"], &d("s0"), &d("cache-a"));
+    ablation_run(&["--seeds", "1,"], &d("s1"), &d("cache-b"));
+    ablation_run(&["--seeds", "0,1"], &d("both"), &d("cache-a"));
+    let c2f =
+        |args: &[&std::ffi::OsStr]| std::process::Command::new(env!("CARGO_BIN_EXE_c2f")).args(args).output().unwrap();
+    let (s0, s1) = (d("s0").join("ablations.json"), d("s1").join("ablations.json"));
+    let o = c2f(&["combine".as_ref(), s1.as_os_str(), s0.as_os_str(), "--out".as_ref(), d("combined").as_os_str()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (one, comb) = (json(d("both").join("ablations.json")), json(d("combined").join("ablations.json")));
+    assert_eq!(one["seeds"], comb["seeds"]);
+    assert_eq!(comb["seeds"], serde_json::json!([0, 1]));
+    // Every mean, interval, test and finding is the one run's; only the wall times and cold costs
+    // (another cache built seed 1) may differ.
+    assert_eq!(one["findings"], comb["findings"]);
+    for (f1, fc) in one["factors"].as_array().unwrap().iter().zip(comb["factors"].as_array().unwrap()) {
+        let (l1, lc) = (f1["levels"].as_array().unwrap(), fc["levels"].as_array().unwrap());
+        assert_eq!(l1.len(), lc.len());
+        for (a, b) in l1.iter().zip(lc) {
+            for k in ["label", "base", "f_val_rms", "methods", "against_base", "against_vs", "at_h", "uncovered"] {
+                assert_eq!(a[k], b[k], "{k} of {}", a["label"]);
+            }
+        }
+    }
+    for (f1, fc) in
+        one["records"]["factors"].as_array().unwrap().iter().zip(comb["records"]["factors"].as_array().unwrap())
+    {
+        for (a, b) in f1["levels"].as_array().unwrap().iter().zip(fc["levels"].as_array().unwrap()) {
+            for k in ["seeds", "episodes", "object_info", "redrawn", "outside", "uncovered"] {
+                assert_eq!(a[k], b[k], "records {k} of {}", a["label"]);
+            }
+        }
+    }
+    let md = std::fs::read_to_string(d("combined").join("ablations.md")).unwrap();
+    assert!(md.contains("Combined from 2 runs") && md.contains("training seeds 0,1"), "{md}");
+    // Refused, each saying why: overlapping seeds, other poses, and a summaries-only file.
+    let both = d("both").join("ablations.json");
+    let o = c2f(&["combine".as_ref(), both.as_os_str(), s1.as_os_str(), "--out".as_ref(), d("x").as_os_str()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("the same seeds or none in common"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    ablation_run(&["--seeds", "1,", "--poses", "1"], &d("p1"), &d("cache-b"));
+    let p1 = d("p1").join("ablations.json");
+    let o = c2f(&["combine".as_ref(), s0.as_os_str(), p1.as_os_str(), "--out".as_ref(), d("x").as_os_str()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("poses per object"), "{}", String::from_utf8_lossy(&o.stderr));
+    let mut old = json(s0.clone());
+    old.as_object_mut().unwrap().remove("records");
+    std::fs::write(d("old.json"), serde_json::to_vec(&old).unwrap()).unwrap();
+    let o = c2f(&["combine".as_ref(), d("old.json").as_os_str(), s1.as_os_str(), "--out".as_ref(), d("x").as_os_str()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("summaries only"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!d("x").exists(), "a refused combine wrote files");
+}

@@ -250,6 +250,27 @@ pub struct FactorRun {
     pub factor: Factor,
     /// One per level, in order.
     pub levels: Vec<LevelRun>,
+    /// What built them, besides the configuration and seeds ([`keyed_code`]).
+    pub code: String,
+}
+
+/// The fingerprint of everything an ablation's cache units are keyed by besides the
+/// configuration and the seeds: the source files of the simulation, collection, learning and
+/// evaluation, the reaching runner's, the methods' own files, and each object's scene. Two runs
+/// with the same fingerprint, configuration and pose seed build the same units, so their
+/// measurements may be combined ([`crate::report::combine`]).
+pub fn keyed_code(base: &Config, objects: &[String], seed: u64) -> Result<String> {
+    use crate::bench::units::{COLLECT_CODE, EVAL_CODE, LEARN_CODE, SIM_CODE};
+    let mut patterns: Vec<String> =
+        [SIM_CODE, COLLECT_CODE, LEARN_CODE, EVAL_CODE].concat().iter().map(|s| s.to_string()).collect();
+    patterns.extend(["src/bench/reaching.rs", "src/tasks/reach.rs"].map(String::from));
+    patterns.extend(METHODS.iter().flat_map(|m| m.spec().code.iter().map(|s| s.to_string())));
+    let mut text = Code::built().fingerprint(&patterns);
+    for name in objects {
+        let setup = ReachSetup::new(ReachObject::named(name)?, &base.world(), crate::seeds::bottleneck(seed, name))?;
+        text.push_str(&format!(" {name}:{}", crate::tasks::setup::Setup::fingerprint(&setup)));
+    }
+    Ok(crate::hash::sha256_hex(text.as_bytes())[..16].to_string())
 }
 
 /// Runs the selected factors, level by level (each level's units reused from `cache` when
@@ -283,6 +304,7 @@ pub fn run(base: &Config, opts: &AblationOptions, cache: &Cache, hooks: &Hooks) 
                 })?;
         }
     }
+    let code = keyed_code(base, &opts.objects, opts.seed)?;
     let mut out = Vec::new();
     for factor in chosen {
         let mut levels = Vec::new();
@@ -321,7 +343,7 @@ pub fn run(base: &Config, opts: &AblationOptions, cache: &Cache, hooks: &Hooks) 
             let cold_s = cold_cost(cache, &cache.events()[before..]);
             levels.push(LevelRun { level: level.clone(), run, at_h: hs, cold_s });
         }
-        out.push(FactorRun { factor, levels });
+        out.push(FactorRun { factor, levels, code: code.clone() });
     }
     Ok(out)
 }

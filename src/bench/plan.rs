@@ -13,7 +13,8 @@ pub struct Seeds(pub Vec<u64>);
 pub const MAX_SEEDS: usize = 100;
 
 impl Seeds {
-    /// Parses `--seeds`: a count `N` (seeds `base`, `base+1`, …, `base+N−1`) or a list `0,3,7`.
+    /// Parses `--seeds`: a count `N` (seeds `base`, `base+1`, …, `base+N−1`) or a list `0,3,7`
+    /// (`2,` is the list of seed 2 alone).
     /// Duplicates and an empty list are errors.
     pub fn parse(text: &str, base: u64) -> Result<Seeds> {
         let text = text.trim();
@@ -21,7 +22,11 @@ impl Seeds {
             Error::Invalid(format!("--seeds {text:?}: {why}; pass a count (--seeds 5) or a list (--seeds 0,3,7)"))
         };
         let seeds: Vec<u64> = if text.contains(',') {
-            text.split(',')
+            // A trailing comma makes a list of one: `--seeds 2,` is training seed 2 alone (where
+            // `--seeds 2` would be a count, and `--seed 2` would move the test poses too).
+            text.strip_suffix(',')
+                .unwrap_or(text)
+                .split(',')
                 .map(|s| s.trim().parse::<u64>().map_err(|e| bad(format!("'{s}' is not a seed ({e})"))))
                 .collect::<Result<_>>()?
         } else {
@@ -141,7 +146,10 @@ mod tests {
     fn seeds_parse_counts_and_lists() {
         assert_eq!(Seeds::parse("3", 5).unwrap(), Seeds(vec![5, 6, 7]));
         assert_eq!(Seeds::parse("0,3,7", 5).unwrap(), Seeds(vec![0, 3, 7]));
-        for bad in ["0", "", "a", "1,1", "1,,2", "101", "4294967296", "18446744073709551615"] {
+        // A trailing comma: a list of one (seed 2 alone, not a count of 2).
+        assert_eq!(Seeds::parse("2,", 0).unwrap(), Seeds(vec![2]));
+        assert_eq!(Seeds::parse("0,3,", 0).unwrap(), Seeds(vec![0, 3]));
+        for bad in ["0", "", "a", "1,1", "1,,2", ",", "2,,", "101", "4294967296", "18446744073709551615"] {
             let e = Seeds::parse(bad, 0).unwrap_err().to_string();
             assert!(e.contains("--seeds"), "{bad}: {e}");
         }

@@ -138,6 +138,17 @@ pub enum Command {
         #[arg(long, default_value = "equivalence")]
         stem: String,
     },
+    /// Runs of one ablation over other training seeds or levels (each with its own cache, e.g. on
+    /// another machine) made into the report one run over all of them would write, from their
+    /// .json: nothing is simulated or trained → OUT/ablations.{md,csv,json,png}.
+    Combine {
+        /// Two or more `bench ablation` results (ablations.json).
+        #[arg(value_name = "ABLATIONS.json", required = true, num_args = 2..)]
+        inputs: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long, default_value = "results")]
+        out: PathBuf,
+    },
     /// The findings of two runs of the same bench side by side (e.g. Table I under
     /// `--pose-range inside` and `centre`) → OUT/STEM.md, .csv and .json.
     Readings {
@@ -234,8 +245,9 @@ pub struct LearnArgs {
     /// of the bottlenecks and test poses only).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Training seeds: a count N (seeds S … S+N−1 for --seed S) or a list (0,3,7); each seed
-    /// collects its own datasets and trains its own networks (default: just --seed).
+    /// Training seeds: a count N (seeds S … S+N−1 for --seed S) or a list (0,3,7; `2,` is seed 2
+    /// alone); each seed collects its own datasets and trains its own networks (default: just
+    /// --seed).
     #[arg(long, value_name = "N|LIST")]
     pub seeds: Option<String>,
     /// Trajectories per dataset (overrides collect.trajectories_d and _e; at most 100000).
@@ -346,6 +358,18 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
             };
             let (kind, stem) = crate::report::rerender(&json, &out, rendered)?;
             eprintln!("rendered {kind:?} result {} → {}/{stem}.*", json.display(), out.display());
+            Ok(())
+        }
+        Command::Combine { inputs, out } => {
+            let r = crate::report::combine::ablations(&inputs)?;
+            crate::report::ablation::write(&r, &out, "ablations")?;
+            let seeds: Vec<String> = r.seeds.iter().map(|s| s.to_string()).collect();
+            eprintln!(
+                "combined {} runs (training seeds {}) → {}/ablations.{{md,csv,json,png}}",
+                inputs.len(),
+                seeds.join(","),
+                out.display()
+            );
             Ok(())
         }
         Command::Equivalence { old, new, margin_mm, margin_deg, out, stem } => {

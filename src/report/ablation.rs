@@ -8,7 +8,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::bench::ablation::{FactorRun, LevelRun, METHODS};
-use crate::bench::reaching::Episode;
+use crate::bench::reaching::{Episode, ObjectInfo};
+use crate::bench::units::AtH;
 use crate::error::Result;
 use crate::report::stats::{bootstrap_interval, compare_values, stratified_mean_difference, Comparison, Pair};
 use crate::report::{comparison_text, csv_field, fmt1, Finding, Provenance};
@@ -108,6 +109,87 @@ pub struct AblationReport {
     /// The test poses' reading (absent in older runs: see [`AblationReport::reading`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pose_range: Option<crate::tasks::poses::PoseRange>,
+    /// Every level's measurements as the run took them (absent in older runs), so that runs of
+    /// the same ablation over other training seeds or levels combine into one report without
+    /// their cache ([`crate::report::combine`]).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub records: Option<Records>,
+}
+
+/// An ablation's measurements, level by level: what [`report`] computes its summaries from.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Records {
+    /// Fingerprint of the code and scenes the run's cache keys hash
+    /// ([`crate::bench::ablation::keyed_code`]): two runs with the same one, configuration and
+    /// pose seed build the same units.
+    pub code: String,
+    /// Per factor, in the run's order.
+    pub factors: Vec<FactorRecords>,
+}
+
+/// One factor's levels' measurements.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct FactorRecords {
+    /// Command-line name ("d-size").
+    pub name: String,
+    /// Per level, in order.
+    pub levels: Vec<LevelRecords>,
+}
+
+/// One level's measurements over the run's training seeds.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct LevelRecords {
+    /// The level ("400 trajectories").
+    pub label: String,
+    /// The training seeds measured.
+    pub seeds: Vec<u64>,
+    /// Every approach: object by object, seed by seed, pose by pose, method by method.
+    pub episodes: Vec<Episode>,
+    /// f's validation errors per object and seed.
+    pub object_info: Vec<ObjectInfo>,
+    /// Per object: the test poses redrawn (impossible), by reason.
+    pub redrawn: Vec<Vec<(String, usize)>>,
+    /// Per object: draws replaced because the object stuck out of the task space.
+    pub outside: Vec<usize>,
+    /// Per object: test first views outside D's support.
+    pub uncovered: Vec<usize>,
+    /// For E's size: f and g at h per object and seed.
+    pub at_h: Vec<(String, u64, AtH)>,
+    /// Wall time per stage, s.
+    pub stages: Vec<(String, f64)>,
+    /// What the level's datasets and networks cost to build (collect, train), s.
+    pub cold_s: (f64, f64),
+}
+
+impl Records {
+    /// The measurements of `runs`.
+    pub fn of(runs: &[FactorRun]) -> Records {
+        Records {
+            code: runs.first().map(|f| f.code.clone()).unwrap_or_default(),
+            factors: runs
+                .iter()
+                .map(|fr| FactorRecords {
+                    name: fr.factor.name.to_string(),
+                    levels: fr
+                        .levels
+                        .iter()
+                        .map(|l| LevelRecords {
+                            label: l.level.label.clone(),
+                            seeds: l.run.seeds.clone(),
+                            episodes: l.run.episodes.clone(),
+                            object_info: l.run.object_info.clone(),
+                            redrawn: l.run.test.redrawn.clone(),
+                            outside: l.run.test.outside.clone(),
+                            uncovered: l.run.test.uncovered.clone(),
+                            at_h: l.at_h.clone(),
+                            stages: l.run.stages.clone(),
+                            cold_s: l.cold_s,
+                        })
+                        .collect(),
+                })
+                .collect(),
+        }
+    }
 }
 
 impl AblationReport {
@@ -306,6 +388,7 @@ pub fn report(
         factors,
         findings,
         pose_range,
+        records: Some(Records::of(runs)),
     }
 }
 
@@ -692,6 +775,7 @@ mod tests {
             factors: vec![d],
             findings: vec![],
             pose_range: None,
+            records: None,
         };
         let md = markdown(&r, "ablations");
         assert!(md.contains("Filtering (Prior): +12.9 [-0.9, +38.8], p = 0.0005 (higher), narrow |"), "{md}");

@@ -7,6 +7,7 @@
 //! Nothing here shapes a cache unit: editing a writer rebuilds no dataset, network or episode.
 
 pub mod ablation;
+pub mod combine;
 mod document;
 pub mod equivalence;
 pub mod figure;
