@@ -230,6 +230,7 @@ pub fn ablations(paths: &[PathBuf]) -> Result<AblationReport> {
     let value = |label: &str| {
         runs.iter()
             .flat_map(|r| &r.factors)
+            .filter(|f| f.name == "d-size")
             .flat_map(|f| &f.levels)
             .find(|l| l.label == label)
             .map(|l| l.value)
@@ -328,4 +329,75 @@ fn provenance(cfg: &Config, first: &AblationReport, runs: &[AblationReport], see
         });
     }
     p
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bench::reaching::Episode;
+
+    fn level(seeds: &[u64], mm: f64) -> LevelRecords {
+        let episodes = seeds
+            .iter()
+            .flat_map(|&seed| {
+                METHODS.iter().map(move |m| Episode {
+                    object: "mug".into(),
+                    method: m.name().into(),
+                    seed,
+                    pose: 0,
+                    object_pose: [0.0; 3],
+                    bottleneck: [0.0; 4],
+                    final_tcp: [0.0; 4],
+                    pos_mm: mm,
+                    hpos_mm: mm,
+                    ori_deg: 0.0,
+                    steps: 1,
+                    predictions: 1,
+                })
+            })
+            .collect();
+        LevelRecords {
+            label: "50 trajectories".into(),
+            seeds: seeds.to_vec(),
+            episodes,
+            object_info: vec![],
+            redrawn: vec![vec![]],
+            outside: vec![0],
+            uncovered: vec![0],
+            at_h: vec![],
+            stages: vec![("train".into(), 10.0)],
+            cold_s: (1.0, 100.0),
+        }
+    }
+
+    #[test]
+    fn levels_merge_over_disjoint_seeds_and_count_a_shared_measurement_once() {
+        let objects = vec!["mug".to_string()];
+        let (a, b) = (Path::new("a.json"), Path::new("b.json"));
+        let (s1, s0, s0_again) = (level(&[1], 3.0), level(&[0], 2.0), level(&[0], 2.0));
+        let m = merge_level("d-size", &[(a, &s1), (b, &s0), (b, &s0_again)], &objects).unwrap();
+        assert_eq!(m.seeds, vec![0, 1]);
+        // Seed 0's episodes first, in METHODS order, as one run over seeds 0,1 makes them.
+        let order: Vec<(u64, String)> = m.episodes.iter().map(|e| (e.seed, e.method.clone())).collect();
+        let want: Vec<(u64, String)> =
+            [0, 1].iter().flat_map(|&s| METHODS.iter().map(move |m| (s, m.name().to_string()))).collect();
+        assert_eq!(order, want);
+        // The duplicate of seed 0 is not counted twice.
+        assert_eq!(m.cold_s, (2.0, 200.0));
+        assert_eq!(m.stages, vec![("train".to_string(), 20.0)]);
+    }
+
+    #[test]
+    fn levels_that_overlap_in_part_or_disagree_are_refused() {
+        let objects = vec!["mug".to_string()];
+        let (a, b) = (Path::new("a.json"), Path::new("b.json"));
+        let e = merge_level("d-size", &[(a, &level(&[0, 1], 2.0)), (b, &level(&[1, 2], 2.0))], &objects).unwrap_err();
+        assert!(e.to_string().contains("the same seeds or none in common"), "{e}");
+        let e = merge_level("d-size", &[(a, &level(&[0], 2.0)), (b, &level(&[0], 2.5))], &objects).unwrap_err();
+        assert!(e.to_string().contains("differs between a.json and b.json"), "{e}");
+        let mut other_poses = level(&[1], 2.0);
+        other_poses.outside = vec![3];
+        let e = merge_level("d-size", &[(a, &level(&[0], 2.0)), (b, &other_poses)], &objects).unwrap_err();
+        assert!(e.to_string().contains("test poses"), "{e}");
+    }
 }
