@@ -685,6 +685,25 @@ pub fn write(r: &AblationReport, out: &Path, stem: &str) -> Result<()> {
     Ok(())
 }
 
+/// A test's episode of `method` on `object`, erring `mm` (every other field a placeholder).
+#[cfg(test)]
+pub(crate) fn test_episode(object: &str, method: &str, seed: u64, pose: usize, mm: f64) -> Episode {
+    Episode {
+        object: object.into(),
+        method: method.into(),
+        seed,
+        pose,
+        object_pose: [0.0; 3],
+        bottleneck: [0.0; 4],
+        final_tcp: [0.0; 4],
+        pos_mm: mm,
+        hpos_mm: mm,
+        ori_deg: 0.0,
+        steps: 1,
+        predictions: 1,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -801,20 +820,7 @@ mod tests {
                         (Method::FilteringPrior, 2.0),
                         (Method::FilteringDropout, if pose % 2 == 0 { 5.0 } else { 9.0 }),
                     ] {
-                        eps.push(Episode {
-                            object: o.clone(),
-                            method: m.name().into(),
-                            seed,
-                            pose,
-                            object_pose: [0.0; 3],
-                            bottleneck: [0.0; 4],
-                            final_tcp: [0.0; 4],
-                            pos_mm: mm,
-                            hpos_mm: mm,
-                            ori_deg: 0.0,
-                            steps: 1,
-                            predictions: 1,
-                        });
+                        eps.push(test_episode(o, m.name(), seed, pose, mm));
                     }
                 }
             }

@@ -334,26 +334,12 @@ fn provenance(cfg: &Config, first: &AblationReport, runs: &[AblationReport], see
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bench::reaching::Episode;
 
     fn level(seeds: &[u64], mm: f64) -> LevelRecords {
         let episodes = seeds
             .iter()
             .flat_map(|&seed| {
-                METHODS.iter().map(move |m| Episode {
-                    object: "mug".into(),
-                    method: m.name().into(),
-                    seed,
-                    pose: 0,
-                    object_pose: [0.0; 3],
-                    bottleneck: [0.0; 4],
-                    final_tcp: [0.0; 4],
-                    pos_mm: mm,
-                    hpos_mm: mm,
-                    ori_deg: 0.0,
-                    steps: 1,
-                    predictions: 1,
-                })
+                METHODS.iter().map(move |m| crate::report::ablation::test_episode("mug", m.name(), seed, 0, mm))
             })
             .collect();
         LevelRecords {
