@@ -20,9 +20,13 @@ cargo run --release -- bench ablation --factors d-start --out results/ablation-d
 cargo run --release -- bench ablation --factors d-start --pose-range centre --out results/ablation-d-start-centre
 cargo run --release -- bench ablation --factors realism --out results/ablation-realism
 cargo run --release -- bench ablation --factors realism --pose-range centre --out results/ablation-realism-centre
-# The data-efficiency curve with 3 training seeds, to 400 trajectories (--full).
-cargo run --release -- bench ablation --factors d-size --full --seeds 3 --out results/ablation-d-size
-cargo run --release -- bench ablation --factors d-size --full --seeds 3 --pose-range centre --out results/ablation-d-size-centre
+# The data-efficiency curve with 3 training seeds, 10 to 200 trajectories (about 4 h of 2 cores cold).
+cargo run --release -- bench ablation --factors d-size --d-sizes 10,25,100,200 --seeds 3 --out results/ablation-d-size
+cargo run --release -- bench ablation --factors d-size --d-sizes 10,25,100,200 --seeds 3 --pose-range centre --out results/ablation-d-size-centre   # episodes only
+# Its 400 level, one training seed per run (about 70 min each on 2 cores), so that a machine whose cache does
+# not last can still add the others; `c2f combine` makes the seeds' runs into one report (docs/seeds-shards-cache.md).
+cargo run --release -- bench ablation --factors d-size --d-sizes 400 --seeds 1 --out results/ablation-d-size-400/seed-0
+cargo run --release -- bench ablation --factors d-size --d-sizes 400 --seeds 1 --pose-range centre --out results/ablation-d-size-400-centre/seed-0   # episodes only
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
 cargo run --release -- bench ablation --factors width --seeds 3 --out results/ablation-width
