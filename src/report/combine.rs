@@ -43,12 +43,22 @@ fn read(path: &Path) -> Result<AblationReport> {
 /// The same measurement in two runs, apart from what depends on the machine (wall times) or the
 /// cache (cold costs are read from the manifests of whichever cache built the units).
 fn same_measurements(a: &LevelRecords, b: &LevelRecords) -> bool {
-    a.episodes == b.episodes
-        && a.object_info == b.object_info
-        && a.redrawn == b.redrawn
-        && a.outside == b.outside
-        && a.uncovered == b.uncovered
-        && a.at_h == b.at_h
+    a.episodes == b.episodes && a.object_info == b.object_info && same_test_poses(a, b) && a.at_h == b.at_h
+}
+
+/// The same test poses drawn (what was redrawn, replaced, and left outside D's support).
+fn same_test_poses(a: &LevelRecords, b: &LevelRecords) -> bool {
+    a.redrawn == b.redrawn && a.outside == b.outside && a.uncovered == b.uncovered
+}
+
+/// Adds each (name, seconds) of `from` to `into`'s entry of that name, appending new names.
+fn add_by_name(into: &mut Vec<(String, f64)>, from: &[(String, f64)]) {
+    for (k, t) in from {
+        match into.iter_mut().find(|(n, _)| n == k) {
+            Some((_, s)) => *s += t,
+            None => into.push((k.clone(), *t)),
+        }
+    }
 }
 
 /// One level's records from every run that measured it, merged over their seeds.
@@ -86,9 +96,7 @@ fn merge_level(factor: &str, parts: &[(&Path, &LevelRecords)], objects: &[String
             )));
         }
         if let Some((other, k)) = kept.first() {
-            if (k.redrawn.as_slice(), k.outside.as_slice(), k.uncovered.as_slice())
-                != (rec.redrawn.as_slice(), rec.outside.as_slice(), rec.uncovered.as_slice())
-            {
+            if !same_test_poses(k, rec) {
                 return Err(Error::Invalid(format!(
                     "{factor} level '{}': the test poses of {} and {} differ; combine runs drawn with the same pose \
                      seed and reading",
@@ -112,11 +120,8 @@ fn merge_level(factor: &str, parts: &[(&Path, &LevelRecords)], objects: &[String
     let mut at_h: Vec<_> = kept.iter().flat_map(|(_, k)| k.at_h.iter().cloned()).collect();
     at_h.sort_by_key(|(o, s, _)| (object(o), *s));
     let mut stages: Vec<(String, f64)> = Vec::new();
-    for (name, t) in kept.iter().flat_map(|(_, k)| &k.stages) {
-        match stages.iter_mut().find(|(n, _)| n == name) {
-            Some((_, sum)) => *sum += t,
-            None => stages.push((name.clone(), *t)),
-        }
+    for (_, k) in &kept {
+        add_by_name(&mut stages, &k.stages);
     }
     let cold_s = kept.iter().fold((0.0, 0.0), |(c, t), (_, k)| (c + k.cold_s.0, t + k.cold_s.1));
     Ok(LevelRecords {
@@ -305,19 +310,11 @@ fn provenance(cfg: &Config, first: &AblationReport, runs: &[AblationReport], see
     p.config_hash = first.provenance.config_hash.clone();
     p.smoke = first.provenance.smoke;
     p.cpus = runs.iter().map(|r| r.provenance.cpus).max().unwrap_or(p.cpus);
-    let sum = |into: &mut Vec<(String, f64)>, from: &[(String, f64)]| {
-        for (k, t) in from {
-            match into.iter_mut().find(|(n, _)| n == k) {
-                Some((_, s)) => *s += t,
-                None => into.push((k.clone(), *t)),
-            }
-        }
-    };
     for r in runs {
         let q = &r.provenance;
         p.wall_time_s += q.wall_time_s;
-        sum(&mut p.stages, &q.stages);
-        sum(&mut p.build_s, &q.build_s);
+        add_by_name(&mut p.stages, &q.stages);
+        add_by_name(&mut p.build_s, &q.build_s);
         p.units_reused += q.units_reused;
         p.units_built += q.units_built;
         p.combined.push(Source {
