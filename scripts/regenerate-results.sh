@@ -27,6 +27,10 @@ cargo run --release -- bench ablation --factors d-size --d-sizes 10,25,100,200 -
 # not last can still add the others; `c2f combine` makes the seeds' runs into one report (docs/seeds-shards-cache.md).
 cargo run --release -- bench ablation --factors d-size --d-sizes 400 --seeds 1 --out results/ablation-d-size-400/seed-0
 cargo run --release -- bench ablation --factors d-size --d-sizes 400 --seeds 1 --pose-range centre --out results/ablation-d-size-400-centre/seed-0   # episodes only
+for s in 1 2; do   # `--seeds 1,` is training seed 1 alone (`--seeds 1` is a count: seed 0)
+  cargo run --release -- bench ablation --factors d-size --d-sizes 400 --seeds $s, --out results/ablation-d-size-400/seed-$s
+  cargo run --release -- bench ablation --factors d-size --d-sizes 400 --seeds $s, --pose-range centre --out results/ablation-d-size-400-centre/seed-$s
+done
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
 cargo run --release -- bench ablation --factors width --seeds 3 --out results/ablation-width
