@@ -13,7 +13,7 @@ pub enum ResultKind {
     Imitation,
     /// `bench reaching` (Table I).
     Reaching,
-    /// `bench ablation`.
+    /// `bench ablation`, or `combine` (ablation runs made into one).
     Ablation,
     /// `equivalence` (two Table I runs compared).
     Equivalence,
@@ -22,7 +22,8 @@ pub enum ResultKind {
 }
 
 impl ResultKind {
-    /// The bench named after `bench` or `merge` in a provenance's command line.
+    /// The bench named after `bench` or `merge` in a provenance's command line (`combine` writes
+    /// an ablation).
     /// The program may be `c2f`, a path to it, or `python -m c2f`.
     pub fn of_command(command: &str) -> Option<ResultKind> {
         let all: Vec<&str> = command.split_whitespace().collect();
@@ -33,6 +34,9 @@ impl ResultKind {
         }
         if words.get(1) == Some(&"readings") {
             return Some(ResultKind::Readings);
+        }
+        if words.get(1) == Some(&"combine") {
+            return Some(ResultKind::Ablation);
         }
         let at = words.iter().position(|w| *w == "bench" || *w == "merge")?;
         match *words.get(at + 1)? {
@@ -59,7 +63,7 @@ pub fn rerender(json: &Path, out: &Path, rendered: Rendered) -> Result<(ResultKi
     })?;
     let kind = ResultKind::of_command(command).ok_or_else(|| {
         Error::Invalid(format!(
-            "{}: its command `{command}` is none of bench imitation, reaching, ablation, equivalence or readings",
+            "{}: its command `{command}` is none of bench imitation, reaching, ablation, combine, equivalence or readings",
             json.display()
         ))
     })?;
@@ -127,6 +131,7 @@ mod tests {
         assert_eq!(k("c2f bench reaching --out x (from Python: c2f.bench.reaching)"), Some(ResultKind::Reaching));
         assert_eq!(k("python -m c2f readings a.json b.json"), Some(ResultKind::Readings));
         assert_eq!(k("c2f equivalence a.json b.json"), Some(ResultKind::Equivalence));
+        assert_eq!(k("c2f combine s0/ablations.json s1/ablations.json --out d"), Some(ResultKind::Ablation));
         assert_eq!(k("c2f train --scene mug"), None);
     }
 }
