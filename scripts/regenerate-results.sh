@@ -31,6 +31,9 @@ for s in 1 2; do   # `--seeds 1,` is training seed 1 alone (`--seeds 1` is a cou
   cargo run --release -- bench ablation --factors d-size --d-sizes 400 --seeds $s, --out results/ablation-d-size-400/seed-$s
   cargo run --release -- bench ablation --factors d-size --d-sizes 400 --seeds $s, --pose-range centre --out results/ablation-d-size-400-centre/seed-$s
 done
+for r in "" -centre; do   # the three seeds' runs made into one report (builds nothing)
+  cargo run --release -- combine results/ablation-d-size-400$r/seed-{0,1,2}/ablations.json --out results/ablation-d-size-400$r
+done
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
 cargo run --release -- bench ablation --factors width --seeds 3 --out results/ablation-width
