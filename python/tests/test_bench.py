@@ -136,7 +136,11 @@ def test_ctrl_c_stops_a_bench_run_from_python(tmp_path):
 
     code = ("import c2f; c2f.bench.reaching(['oracle'], objects=['kettle'], quick=True, "
             f"cache={str(tmp_path / 'cache')!r}, out={str(tmp_path)!r})")
-    p = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True)
+    # A shell that starts a job in the background without job control (`cmd &` in a script, as CI
+    # runners and nohup'd jobs do) leaves SIGINT ignored for it and its children, and Python then
+    # installs no handler: give the child the default disposition, as a terminal's would have.
+    p = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(3)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
