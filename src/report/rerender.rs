@@ -29,14 +29,11 @@ impl ResultKind {
         let all: Vec<&str> = command.split_whitespace().collect();
         let program = all.iter().position(|w| *w == "c2f" || w.ends_with("/c2f")).unwrap_or(0);
         let words = &all[program..];
-        if words.get(1) == Some(&"equivalence") {
-            return Some(ResultKind::Equivalence);
-        }
-        if words.get(1) == Some(&"readings") {
-            return Some(ResultKind::Readings);
-        }
-        if words.get(1) == Some(&"combine") {
-            return Some(ResultKind::Ablation);
+        match words.get(1) {
+            Some(&"equivalence") => return Some(ResultKind::Equivalence),
+            Some(&"readings") => return Some(ResultKind::Readings),
+            Some(&"combine") => return Some(ResultKind::Ablation),
+            _ => {}
         }
         let at = words.iter().position(|w| *w == "bench" || *w == "merge")?;
         match *words.get(at + 1)? {
