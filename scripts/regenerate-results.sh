@@ -31,8 +31,14 @@ for s in 1 2; do   # `--seeds 1,` is training seed 1 alone (`--seeds 1` is a cou
   cargo run --release -- bench ablation --factors d-size --d-sizes 400 --seeds $s, --out results/ablation-d-size-400/seed-$s
   cargo run --release -- bench ablation --factors d-size --d-sizes 400 --seeds $s, --pose-range centre --out results/ablation-d-size-400-centre/seed-$s
 done
-for r in "" -centre; do   # the three seeds' runs made into one report (builds nothing)
-  cargo run --release -- combine results/ablation-d-size-400$r/seed-{0,1,2}/ablations.json --out results/ablation-d-size-400$r
+# The 200 level again, one training seed per run (about 30 min each), so that 400 is set against 200 on the same
+# poses and seeds in one report (the shared base level checks the runs against each other).
+for s in 0 1 2; do
+  cargo run --release -- bench ablation --factors d-size --d-sizes 200 --seeds $s, --out results/ablation-d-size-400/d200-seed-$s
+  cargo run --release -- bench ablation --factors d-size --d-sizes 200 --seeds $s, --pose-range centre --out results/ablation-d-size-400-centre/d200-seed-$s
+done
+for r in "" -centre; do   # the six runs made into one report: 50, 200 and 400 over 3 seeds (builds nothing)
+  cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1,2}/ablations.json --out results/ablation-d-size-400$r
 done
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
