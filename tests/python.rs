@@ -3,7 +3,8 @@
 //! on every environment, a vector env of 2, seeded resets against the bench's poses, numpy-only
 //! estimators scored in both benches, bad estimators, the exports). Needs Python ≥ 3.10 with pip
 //! and the package registry: without such a Python it is skipped, saying so, unless
-//! `C2F_REQUIRE_PYTHON=1` (CI) makes that a failure; `C2F_SKIP_PYTHON=1` skips it outright.
+//! `C2F_REQUIRE_PYTHON=1` (CI) makes that a failure; `C2F_SKIP_PYTHON=1` skips it outright, except
+//! under `C2F_REQUIRE_PYTHON=1`, where it is an error (`.ci/run` unsets it too).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -39,6 +40,7 @@ fn python() -> Option<String> {
 #[test]
 fn the_python_package_installs_and_its_tests_pass() {
     if std::env::var("C2F_SKIP_PYTHON").is_ok_and(|v| v == "1") {
+        assert!(!required(), "C2F_SKIP_PYTHON=1 and C2F_REQUIRE_PYTHON=1 contradict: CI requires the Python tests");
         eprintln!("skipped: C2F_SKIP_PYTHON=1 (the Python package's tests did not run)");
         return;
     }
