@@ -129,10 +129,15 @@ fn ablation_writes_its_four_files_with_every_level() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("d-size"), "{}", String::from_utf8_lossy(&bad.stderr));
 }
 
-/// `c2f bench ablation` over ARGS into OUT with CACHE, which must succeed.
+/// `c2f bench ablation` of stapler over ARGS into OUT with CACHE, which must succeed.
 fn ablation_run(args: &[&str], out: &std::path::Path, cache: &std::path::Path) {
+    ablation_run_on("stapler", args, out, cache)
+}
+
+/// `c2f bench ablation` of OBJECTS over ARGS into OUT with CACHE, which must succeed.
+fn ablation_run_on(objects: &str, args: &[&str], out: &std::path::Path, cache: &std::path::Path) {
     let o = std::process::Command::new(env!("CARGO_BIN_EXE_c2f"))
-        .args(["bench", "ablation", "--quick", "--objects", "stapler", "--factors", "jitter,mc-k"])
+        .args(["bench", "ablation", "--quick", "--objects", objects, "--factors", "jitter,mc-k"])
         .args(args)
         .arg("--out")
         .arg(out)
@@ -145,6 +150,19 @@ fn ablation_run(args: &[&str], out: &std::path::Path, cache: &std::path::Path) {
 
 fn json(path: std::path::PathBuf) -> serde_json::Value {
     serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+/// The records of every level of two ablation results are the same.
+fn same_records(one: &serde_json::Value, comb: &serde_json::Value) {
+    for (f1, fc) in
+        one["records"]["factors"].as_array().unwrap().iter().zip(comb["records"]["factors"].as_array().unwrap())
+    {
+        for (a, b) in f1["levels"].as_array().unwrap().iter().zip(fc["levels"].as_array().unwrap()) {
+            for k in ["seeds", "episodes", "object_info", "redrawn", "outside", "uncovered"] {
+                assert_eq!(a[k], b[k], "records {k} of {}", a["label"]);
+            }
+        }
+    }
 }
 
 #[test]
@@ -175,26 +193,15 @@ fn training_seeds_run_apart_combine_into_the_report_of_one_run() {
             }
         }
     }
-    for (f1, fc) in
-        one["records"]["factors"].as_array().unwrap().iter().zip(comb["records"]["factors"].as_array().unwrap())
-    {
-        for (a, b) in f1["levels"].as_array().unwrap().iter().zip(fc["levels"].as_array().unwrap()) {
-            for k in ["seeds", "episodes", "object_info", "redrawn", "outside", "uncovered"] {
-                assert_eq!(a[k], b[k], "records {k} of {}", a["label"]);
-            }
-        }
-    }
+    same_records(&one, &comb);
     let md = std::fs::read_to_string(d("combined").join("ablations.md")).unwrap();
     assert!(md.contains("Combined from 2 runs") && md.contains("training seeds 0,1"), "{md}");
-    // Refused, each saying why: overlapping seeds, other poses, and a summaries-only file.
+    // A seed in two runs is checked against itself and counted once.
     let both = d("both").join("ablations.json");
-    let o = c2f(&["combine".as_ref(), both.as_os_str(), s1.as_os_str(), "--out".as_ref(), d("x").as_os_str()]);
-    assert_eq!(o.status.code(), Some(1));
-    assert!(
-        String::from_utf8_lossy(&o.stderr).contains("the same seeds or none in common"),
-        "{}",
-        String::from_utf8_lossy(&o.stderr)
-    );
+    let o = c2f(&["combine".as_ref(), both.as_os_str(), s1.as_os_str(), "--out".as_ref(), d("again").as_os_str()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(json(d("again").join("ablations.json"))["findings"], one["findings"]);
+    // Refused, each saying why: other poses, and a summaries-only file.
     ablation_run(&["--seeds", "1,", "--poses", "1"], &d("p1"), &d("cache-b"));
     let p1 = d("p1").join("ablations.json");
     let o = c2f(&["combine".as_ref(), s0.as_os_str(), p1.as_os_str(), "--out".as_ref(), d("x").as_os_str()]);
@@ -206,5 +213,45 @@ fn training_seeds_run_apart_combine_into_the_report_of_one_run() {
     let o = c2f(&["combine".as_ref(), d("old.json").as_os_str(), s1.as_os_str(), "--out".as_ref(), d("x").as_os_str()]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("summaries only"), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!d("x").exists(), "a refused combine wrote files");
+}
+
+#[test]
+fn objects_run_apart_combine_into_the_report_of_one_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = |n: &str| dir.path().join(n);
+    // Shoe and stapler each on its own cache (two machines), then both in one run.
+    ablation_run_on("shoe", &["--seeds", "1"], &d("shoe"), &d("cache-a"));
+    ablation_run_on("stapler", &["--seeds", "1"], &d("stapler"), &d("cache-b"));
+    ablation_run_on("shoe,stapler", &["--seeds", "1"], &d("both"), &d("cache-a"));
+    let (shoe, stapler) = (d("shoe").join("ablations.json"), d("stapler").join("ablations.json"));
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_c2f"))
+        .arg("combine")
+        .args([shoe.as_os_str(), stapler.as_os_str(), "--out".as_ref(), d("combined").as_os_str()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (one, comb) = (json(d("both").join("ablations.json")), json(d("combined").join("ablations.json")));
+    assert_eq!(comb["objects"], serde_json::json!(["shoe", "stapler"]));
+    assert_eq!(one["findings"], comb["findings"]);
+    for (f1, fc) in one["factors"].as_array().unwrap().iter().zip(comb["factors"].as_array().unwrap()) {
+        for (a, b) in f1["levels"].as_array().unwrap().iter().zip(fc["levels"].as_array().unwrap()) {
+            for k in ["label", "f_val_rms", "methods", "against_base", "against_vs", "uncovered"] {
+                assert_eq!(a[k], b[k], "{k} of {}", a["label"]);
+            }
+        }
+    }
+    same_records(&one, &comb);
+    // Stapler at a second seed that shoe lacks: refused, naming what to run.
+    ablation_run_on("stapler", &["--seeds", "1,"], &d("stapler1"), &d("cache-b"));
+    let s1 = d("stapler1").join("ablations.json");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_c2f"))
+        .arg("combine")
+        .args([shoe.as_os_str(), stapler.as_os_str(), s1.as_os_str(), "--out".as_ref(), d("x").as_os_str()])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("has shoe at training seeds [0]") && err.contains("--objects shoe"), "{err}");
     assert!(!d("x").exists(), "a refused combine wrote files");
 }

@@ -138,7 +138,7 @@ pub enum Command {
         #[arg(long, default_value = "equivalence")]
         stem: String,
     },
-    /// Runs of one ablation over other training seeds or levels (each with its own cache, e.g. on
+    /// Runs of one ablation over other training seeds, objects or levels (each with its own cache, e.g. on
     /// another machine) made into the report one run over all of them would write, from their
     /// .json: nothing is simulated or trained → OUT/ablations.{md,csv,json,png}.
     Combine {
