@@ -252,6 +252,6 @@ fn objects_run_apart_combine_into_the_report_of_one_run() {
         .unwrap();
     assert_eq!(o.status.code(), Some(1));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert!(err.contains("has shoe at training seeds [0]") && err.contains("--objects shoe"), "{err}");
+    assert!(err.contains("has shoe at training seeds [0]") && err.contains("`--objects shoe --seeds 1,`"), "{err}");
     assert!(!d("x").exists(), "a refused combine wrote files");
 }

@@ -155,10 +155,12 @@ fn merge_level(factor: &str, parts: &[Part], objects: &[String]) -> Result<Level
         let mut has: Vec<u64> = owner.iter().filter(|((n, _), _)| n == o).map(|((_, s), _)| *s).collect();
         has.sort_unstable();
         if has != seeds {
+            let missing: Vec<String> = seeds.iter().filter(|s| !has.contains(s)).map(|s| s.to_string()).collect();
             return Err(Error::Invalid(format!(
                 "{factor} level '{label}' has {o} at training seeds {has:?} in these runs but the level's seeds are \
-                 {seeds:?}: every object needs every seed; add a run of the missing ones (e.g. `--objects {o} \
-                 --seeds 2,` for seed 2 alone)"
+                 {seeds:?}: every object needs every seed; add a run of the missing ones (`--objects {o} --seeds \
+                 {},`)",
+                missing.join(",")
             )));
         }
     }
@@ -482,7 +484,11 @@ mod tests {
         // Kettle at a seed mug lacks: refused, naming the missing seed.
         let k1 = level_of("kettle", &[0, 1], 4.0);
         let e = merge_level("d-size", &[part("k", &kettle, &k1), part("m", &mug, &m)], &both).unwrap_err();
-        assert!(e.to_string().contains("has mug at training seeds [0]") && e.to_string().contains("[0, 1]"), "{e}");
+        assert!(
+            e.to_string().contains("has mug at training seeds [0]")
+                && e.to_string().contains("`--objects mug --seeds 1,`"),
+            "{e}"
+        );
         // Mug's cell in a run over both objects and in a mug-only run: the same measurement, once.
         let mut mk = level(&[0], 2.0);
         mk.episodes.extend(k.episodes.iter().cloned());
