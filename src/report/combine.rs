@@ -4,14 +4,15 @@
 //!
 //! The runs must share the code and scenes their cache keys hash (runs over other objects are
 //! each checked against this binary's, since a run's fingerprint covers its own objects' scenes),
-//! the configuration, the pose seed, the poses per object and the reading. A level's measurements are cells, one per (object,
-//! training seed); a cell two runs both measured (a shared base level, a seed run twice) must be
-//! identical in both, and counts once. Every level must end with every object at the same seeds.
-//! The objects take the order in which the runs name them (list the runs so, e.g. mug's before
-//! kettle's, as `--objects mug,kettle` would), and the episodes are put in the order one run would
-//! have made them (objects, then seeds ascending), so every mean, interval and p is the one that
-//! run would print. Test poses are drawn per object from the pose seed alone, so an object's poses
-//! are the same whichever objects ran beside it; the combine checks they agree.
+//! the configuration, the pose seed, the poses per object and the reading. A level's
+//! measurements are cells, one per (object, training seed); a cell two runs both measured (a
+//! shared base level, a seed run twice) must be identical in both, and counts once. Every level
+//! must end with every object at the same seeds. The objects take the order in which the runs
+//! name them (list the runs so, e.g. mug's before kettle's, as `--objects mug,kettle` would), and
+//! the episodes are put in the order one run would have made them (objects, then seeds
+//! ascending), so every mean, interval and p is the one that run would print. Test poses are
+//! drawn per object from the pose seed alone, so an object's poses are the same whichever
+//! objects ran beside it; the combine checks they agree.
 
 use std::path::{Path, PathBuf};
 
