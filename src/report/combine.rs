@@ -487,6 +487,7 @@ mod tests {
         let e = merge_level("d-size", &[part("k", &kettle, &k1), part("m", &mug, &m)], &both).unwrap_err();
         assert!(
             e.to_string().contains("has mug at training seeds [0]")
+                && e.to_string().contains("[0, 1]")
                 && e.to_string().contains("`--objects mug --seeds 1,`"),
             "{e}"
         );
