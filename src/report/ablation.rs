@@ -106,6 +106,11 @@ pub struct AblationReport {
     pub factors: Vec<FactorSummary>,
     /// The data-efficiency finding (when D's size ran).
     pub findings: Vec<Finding>,
+    /// Visual Servoing's position error as D grows: each larger D against the next smaller on the
+    /// same poses, as the finding tests Filtering (Prior) (not a claim of the paper; empty without
+    /// D's size, and in runs rendered before it was reported).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub vs_steps: Vec<Comparison>,
     /// The test poses' reading (absent in older runs: see [`AblationReport::reading`]).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub pose_range: Option<crate::tasks::poses::PoseRange>,
@@ -340,6 +345,7 @@ pub fn report(
 ) -> AblationReport {
     let mut factors = Vec::new();
     let mut findings = Vec::new();
+    let mut vs_steps = Vec::new();
     for fr in runs {
         let base = &fr.levels[fr.factor.base];
         let levels: Vec<LevelSummary> = fr
@@ -352,20 +358,12 @@ pub fn report(
             // "Can automatically improve in performance with more data collection": each larger
             // D against the next smaller one, on Filtering (Prior)'s position error.
             let fp = crate::estimate::Method::FilteringPrior.name();
-            let comps: Vec<Comparison> = fr
-                .levels
-                .windows(2)
-                .map(|w| {
-                    let p = pairs(Some((&w[0].run.episodes, fp)), &w[1].run.episodes, fp, objects, seeds, false);
-                    compare_values(
-                        &format!("{fp} position error, {} − {}", w[1].level.label, w[0].level.label),
-                        "mm",
-                        &p,
-                        false,
-                        crate::seeds::report(&format!("ablation/d-size/{}", w[1].level.label)),
-                    )
-                })
-                .collect();
+            let by_level: Vec<(&str, &[Episode])> =
+                fr.levels.iter().map(|l| (l.level.label.as_str(), l.run.episodes.as_slice())).collect();
+            let comps = steps(&by_level, fp, objects, seeds, "");
+            // Visual Servoing the same way (its own seeds: Filtering (Prior)'s stay as they were).
+            let vs = crate::estimate::Method::VisualServoing.name();
+            vs_steps = steps(&by_level, vs, objects, seeds, &format!("/{vs}"));
             // By name: the methods' order is the run's (older runs had no Oracle column).
             let fp_mean =
                 |l: &LevelSummary| l.methods.iter().find(|m| m.method == fp).map(|m| m.pos_mm.mean).unwrap_or(f64::NAN);
@@ -387,9 +385,35 @@ pub fn report(
         seeds: seeds.to_vec(),
         factors,
         findings,
+        vs_steps,
         pose_range,
         records: Some(Records::of(runs)),
     }
+}
+
+/// `method`'s position error at each level of D's size (label, episodes) against the next smaller
+/// level on the same poses (the report seed of each step is its level's label, then `seed_tail`).
+fn steps(
+    levels: &[(&str, &[Episode])],
+    method: &str,
+    objects: &[String],
+    seeds: &[u64],
+    seed_tail: &str,
+) -> Vec<Comparison> {
+    levels
+        .windows(2)
+        .map(|w| {
+            let ((small, a), (large, b)) = (w[0], w[1]);
+            let p = pairs(Some((a, method)), b, method, objects, seeds, false);
+            compare_values(
+                &format!("{method} position error, {large} − {small}"),
+                "mm",
+                &p,
+                false,
+                crate::seeds::report(&format!("ablation/d-size/{large}{seed_tail}")),
+            )
+        })
+        .collect()
 }
 
 fn markdown(r: &AblationReport, stem: &str) -> String {
@@ -431,6 +455,9 @@ fn markdown(r: &AblationReport, stem: &str) -> String {
         }
         if let Some(text) = r.factors.iter().find(|f| f.name == "d-size").and_then(fusion_by_size) {
             s.push_str(&format!("- **Fusion against Visual Servoing, as D grows** — {text}\n"));
+        }
+        if let Some(text) = vs_by_size(&r.vs_steps) {
+            s.push_str(&format!("- **Visual Servoing as D grows** — {text}\n"));
         }
         s.push_str(&format!("\n![data efficiency]({stem}.png)\n\n"));
     }
@@ -566,6 +593,31 @@ fn fusion_by_size(d: &FactorSummary) -> Option<String> {
         list(with(Verdict::Holds)),
         list(with(Verdict::DoesNotHold)),
         list(with(Verdict::Inconclusive))
+    ))
+}
+
+/// Visual Servoing's own error step by step as D grows (None for older runs, which did not test
+/// it). Its final error is f's on the last image, near the bottleneck (the controller is exact:
+/// Oracle errs 0), so a rise here is f's close-range estimate growing worse with more data.
+fn vs_by_size(steps: &[Comparison]) -> Option<String> {
+    use crate::report::stats::Verdict;
+    if steps.is_empty() {
+        return None;
+    }
+    let step = |c: &Comparison| {
+        let label = c.what.split(", ").nth(1).unwrap_or(&c.what);
+        format!("{label}: {}", flagged(c))
+    };
+    let higher: Vec<String> = steps
+        .iter()
+        .filter(|c| c.verdict == Verdict::DoesNotHold)
+        .map(|c| c.what.split(", ").nth(1).unwrap_or(&c.what).to_string())
+        .collect();
+    Some(format!(
+        "not a claim of the paper; its final error is f's on the last image, near the bottleneck. Its position \
+         error, each larger D against the next smaller on the same poses, mm: {}. Significantly higher at: {}.",
+        steps.iter().map(step).collect::<Vec<_>>().join("; "),
+        if higher.is_empty() { "none".to_string() } else { higher.join(", ") }
     ))
 }
 
@@ -793,6 +845,7 @@ mod tests {
             seeds: vec![0, 1, 2],
             factors: vec![d],
             findings: vec![],
+            vs_steps: vec![],
             pose_range: None,
             records: None,
         };
@@ -848,6 +901,45 @@ mod tests {
         // Older runs compared none: no table, no line.
         let old = FactorSummary { levels: vec![level(50, 2.0, 1.0, 3.0)], ..d };
         assert!(fused_table(&old).is_empty() && fusion_by_size(&old).is_none());
+    }
+
+    #[test]
+    fn visual_servoing_is_tested_step_by_step_as_d_grows() {
+        use crate::estimate::Method;
+        let objects = vec!["mug".to_string(), "kettle".to_string()];
+        let seeds = vec![0, 1];
+        // Visual Servoing errs 2 mm everywhere at 200, 2 + 0.1 × pose mm at 400 and 800 (every pair
+        // rises or stays from 200 to 400, none moves from 400 to 800); Filtering (Prior) 1 mm.
+        let level = |vs: &dyn Fn(usize) -> f64| {
+            let mut eps = Vec::new();
+            for o in &objects {
+                for &seed in &seeds {
+                    for pose in 0..10 {
+                        eps.push(test_episode(o, Method::VisualServoing.name(), seed, pose, vs(pose)));
+                        eps.push(test_episode(o, Method::FilteringPrior.name(), seed, pose, 1.0));
+                    }
+                }
+            }
+            eps
+        };
+        let (a, b, c) = (level(&|_| 2.0), level(&|p| 2.0 + 0.1 * p as f64), level(&|p| 2.0 + 0.1 * p as f64));
+        let by: Vec<(&str, &[Episode])> =
+            vec![("200 trajectories", &a), ("400 trajectories", &b), ("800 trajectories", &c)];
+        let s = steps(&by, Method::VisualServoing.name(), &objects, &seeds, "/vs");
+        assert_eq!(s.len(), 2);
+        assert_eq!(s[0].what, "Visual Servoing position error, 400 trajectories − 200 trajectories");
+        assert_eq!((s[0].pairs, s[0].verdict), (40, Verdict::DoesNotHold));
+        assert!((s[0].effect - 0.45).abs() < 1e-9, "{}", s[0].effect);
+        // No change at all: no verdict either way.
+        assert_eq!((s[1].effect, s[1].verdict), (0.0, Verdict::Inconclusive));
+        let t = vs_by_size(&s).unwrap();
+        assert!(
+            t.contains("400 trajectories − 200 trajectories: +0.5 [")
+                && t.contains("Significantly higher at: 400 trajectories − 200 trajectories."),
+            "{t}"
+        );
+        // Runs rendered before it was reported: no line.
+        assert!(vs_by_size(&[]).is_none());
     }
 
     #[test]
