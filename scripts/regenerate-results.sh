@@ -43,15 +43,15 @@ done
 # Its 800 level, one object and training seed per run (about 65 min each on 2 cores: f at 800 trajectories takes
 # about an hour), made one report with the 50, 200 and 400 levels of the same seeds (`c2f combine` merges runs over
 # other objects as well as seeds; list mug's runs before kettle's, the order of `--objects mug,kettle`).
-for s in 0 1; do   # training seed 2 still to come
+for s in 0 1 2; do
   for o in mug kettle; do
     cargo run --release -- bench ablation --factors d-size --d-sizes 800 --objects $o --seeds $s, --out results/ablation-d-size-800/$o-seed-$s
     cargo run --release -- bench ablation --factors d-size --d-sizes 800 --objects $o --seeds $s, --pose-range centre --out results/ablation-d-size-800-centre/$o-seed-$s   # episodes only
   done
 done
 for r in "" -centre; do   # builds nothing
-  cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1}/ablations.json \
-    results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1}/ablations.json --out results/ablation-d-size-800$r
+  cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1,2}/ablations.json \
+    results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-800$r
 done
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
