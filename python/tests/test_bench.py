@@ -141,7 +141,11 @@ def test_ctrl_c_stops_a_bench_run_from_python(tmp_path):
     # installs no handler: give the child the default disposition, as a terminal's would have.
     p = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True,
                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    time.sleep(3)
+    # Interrupt once the bench has begun (its first progress line), not after a fixed sleep: the
+    # quick run can finish within 3 s on a fast machine, and then nothing is left to stop.
+    first = p.stderr.readline()
+    assert "dataset D" in first, first
+    time.sleep(0.2)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=60)
     assert p.returncode == 130, err[-2000:]
