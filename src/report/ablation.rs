@@ -604,15 +604,10 @@ fn vs_by_size(steps: &[Comparison]) -> Option<String> {
     if steps.is_empty() {
         return None;
     }
-    let step = |c: &Comparison| {
-        let label = c.what.split(", ").nth(1).unwrap_or(&c.what);
-        format!("{label}: {}", flagged(c))
-    };
-    let higher: Vec<String> = steps
-        .iter()
-        .filter(|c| c.verdict == Verdict::DoesNotHold)
-        .map(|c| c.what.split(", ").nth(1).unwrap_or(&c.what).to_string())
-        .collect();
+    // "Visual Servoing position error, 400 trajectories − 200 trajectories": the step's levels.
+    let label = |c: &Comparison| c.what.split(", ").nth(1).unwrap_or(&c.what).to_string();
+    let step = |c: &Comparison| format!("{}: {}", label(c), flagged(c));
+    let higher: Vec<String> = steps.iter().filter(|c| c.verdict == Verdict::DoesNotHold).map(label).collect();
     Some(format!(
         "not a claim of the paper; its final error is f's on the last image, near the bottleneck. Its position \
          error, each larger D against the next smaller on the same poses, mm: {}. Significantly higher at: {}.",
