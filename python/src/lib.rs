@@ -258,8 +258,8 @@ fn names() -> PyResult<Vec<String>> {
 /// status. `command` names the run in the result files' headers.
 ///
 /// The run goes on in a thread of its own while this thread watches for Ctrl-C (Python handles
-/// signals only on its main thread, between bytecodes): an interrupt ends the process with
-/// status 130, as the binary's would; what the run cached stays valid (every unit is written
+/// signals only on its main thread, between bytecodes): an interrupt ends the process at once
+/// with status 130, as the binary's would; what the run cached stays valid (every unit is written
 /// atomically).
 #[pyfunction]
 #[pyo3(signature = (args, command=None))]
@@ -278,7 +278,17 @@ fn run_cli(py: Python<'_>, args: Vec<String>, command: Option<String>) -> PyResu
         py.detach(|| std::thread::sleep(std::time::Duration::from_millis(50)));
         if let Err(e) = py.check_signals() {
             eprintln!("\ninterrupted ({}): stopping the run; what it cached is kept", e.value(py));
-            std::process::exit(130);
+            // What the user's script printed before the run, then out at once. Not
+            // `std::process::exit`: that runs the C library's exit handlers (Mesa's, MuJoCo's)
+            // while the run's threads are still rendering and stepping, and it corrupted the heap
+            // (SIGSEGV or SIGABRT instead of 130 in 7 of 15 interrupts during D's collection).
+            // `_exit` ends the process as the binary's default SIGINT does; no unit is half
+            // written, since every one is written atomically.
+            for stream in ["stdout", "stderr"] {
+                let _ = py.import("sys").and_then(|sys| sys.getattr(stream)?.call_method0("flush"));
+            }
+            // SAFETY: `_exit` takes no pointers and does not return.
+            unsafe { libc::_exit(130) }
         }
     }
 }

@@ -134,20 +134,24 @@ def test_ctrl_c_stops_a_bench_run_from_python(tmp_path):
     import signal
     import time
 
-    code = ("import c2f; c2f.bench.reaching(['oracle'], objects=['kettle'], quick=True, "
-            f"cache={str(tmp_path / 'cache')!r}, out={str(tmp_path)!r})")
-    # A shell that starts a job in the background without job control (`cmd &` in a script, as CI
-    # runners and nohup'd jobs do) leaves SIGINT ignored for it and its children, and Python then
-    # installs no handler: give the child the default disposition, as a terminal's would have.
-    p = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True,
-                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    # Interrupt once the bench has begun (its first progress line), not after a fixed sleep: the
-    # quick run can finish within 3 s on a fast machine, and then nothing is left to stop.
-    first = p.stderr.readline()
-    assert "dataset D" in first, first
-    time.sleep(0.2)
-    p.send_signal(signal.SIGINT)
-    _, err = p.communicate(timeout=60)
-    assert p.returncode == 130, err[-2000:]
-    assert "interrupted" in err
-    assert not (tmp_path / "reaching.md").exists()
+    # Three interrupts at different moments of the run: ending the process while its threads still
+    # render once corrupted the heap in about half of them (SIGSEGV/SIGABRT, not 130).
+    for i, delay in enumerate([0.0, 0.1, 0.3]):
+        out = tmp_path / f"run{i}"
+        code = ("import c2f; c2f.bench.reaching(['oracle'], objects=['kettle'], quick=True, "
+                f"cache={str(out / 'cache')!r}, out={str(out)!r})")
+        # A shell that starts a job in the background without job control (`cmd &` in a script, as
+        # CI runners and nohup'd jobs do) leaves SIGINT ignored for it and its children, and Python
+        # then installs no handler: give the child the default disposition, as a terminal's would.
+        p = subprocess.Popen([sys.executable, "-c", code], stderr=subprocess.PIPE, text=True,
+                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+        # Interrupt once the bench has begun (its first progress line), not after a fixed sleep:
+        # the quick run can finish within 3 s on a fast machine, and then nothing is left to stop.
+        first = p.stderr.readline()
+        assert "dataset D" in first, first
+        time.sleep(delay)
+        p.send_signal(signal.SIGINT)
+        _, err = p.communicate(timeout=60)
+        assert p.returncode == 130, (delay, err[-2000:])
+        assert "interrupted" in err
+        assert not (out / "reaching.md").exists()
