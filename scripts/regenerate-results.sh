@@ -53,16 +53,18 @@ for r in "" -centre; do   # builds nothing
   cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1,2}/ablations.json \
     results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-800$r
 done
-# Its 1600 level, so far at training seed 0 (one object per run: about 50 min for mug, 40 for kettle on 2 cores, f at
-# 1600 trajectories nearly all of it), made one report with the 50, 200, 400 and 800 levels of seed 0.
-for o in mug kettle; do
-  cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects $o --seeds 0, --out results/ablation-d-size-1600/$o-seed-0
-  cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects $o --seeds 0, --pose-range centre --out results/ablation-d-size-1600-centre/$o-seed-0   # episodes only
+# Its 1600 level, so far at training seeds 0 and 1 (one object per run: 45-60 min on 2 cores, f at 1600
+# trajectories nearly all of it), made one report with the 50, 200, 400 and 800 levels of the same seeds.
+for s in 0 1; do
+  for o in mug kettle; do
+    cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects $o --seeds $s, --out results/ablation-d-size-1600/$o-seed-$s
+    cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects $o --seeds $s, --pose-range centre --out results/ablation-d-size-1600-centre/$o-seed-$s   # episodes only
+  done
 done
 for r in "" -centre; do   # builds nothing
-  cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-0/ablations.json \
-    results/ablation-d-size-800$r/{mug,kettle}-seed-0/ablations.json \
-    results/ablation-d-size-1600$r/{mug,kettle}-seed-0/ablations.json --out results/ablation-d-size-1600$r
+  cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1}/ablations.json \
+    results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1}/ablations.json \
+    results/ablation-d-size-1600$r/{mug,kettle}-seed-{0,1}/ablations.json --out results/ablation-d-size-1600$r
 done
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
