@@ -61,6 +61,9 @@ for s in 0 1; do
     cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects $o --seeds $s, --pose-range centre --out results/ablation-d-size-1600-centre/$o-seed-$s   # episodes only
   done
 done
+# Seed 2 so far for mug only (kettle's run, then the 3-seed combination, still to come).
+cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects mug --seeds 2, --out results/ablation-d-size-1600/mug-seed-2
+cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects mug --seeds 2, --pose-range centre --out results/ablation-d-size-1600-centre/mug-seed-2   # episodes only
 for r in "" -centre; do   # builds nothing
   cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1}/ablations.json \
     results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1}/ablations.json \
