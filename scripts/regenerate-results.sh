@@ -53,17 +53,14 @@ for r in "" -centre; do   # builds nothing
   cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1,2}/ablations.json \
     results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-800$r
 done
-# Its 1600 level, so far at training seeds 0 and 1 (one object per run: 45-60 min on 2 cores, f at 1600
-# trajectories nearly all of it), made one report with the 50, 200, 400 and 800 levels of the same seeds.
-for s in 0 1; do
-  for o in mug kettle; do
-    cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects $o --seeds $s, --out results/ablation-d-size-1600/$o-seed-$s
-    cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects $o --seeds $s, --pose-range centre --out results/ablation-d-size-1600-centre/$o-seed-$s   # episodes only
-  done
+# Its 1600 level, so far at training seeds 0 and 1 for both objects and 2 for mug (one object per run: 45-60 min
+# on 2 cores, f at 1600 trajectories nearly all of it). Seeds 0 and 1 made one report with the 50, 200, 400 and
+# 800 levels of the same seeds; kettle at seed 2, then the 3-seed combination, are still to come.
+for run in 0:mug 0:kettle 1:mug 1:kettle 2:mug; do
+  s=${run%%:*} o=${run#*:}
+  cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects $o --seeds $s, --out results/ablation-d-size-1600/$o-seed-$s
+  cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects $o --seeds $s, --pose-range centre --out results/ablation-d-size-1600-centre/$o-seed-$s   # episodes only
 done
-# Seed 2 so far for mug only (kettle's run, then the 3-seed combination, still to come).
-cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects mug --seeds 2, --out results/ablation-d-size-1600/mug-seed-2
-cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects mug --seeds 2, --pose-range centre --out results/ablation-d-size-1600-centre/mug-seed-2   # episodes only
 for r in "" -centre; do   # builds nothing
   cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1}/ablations.json \
     results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1}/ablations.json \

@@ -278,17 +278,15 @@ fn run_cli(py: Python<'_>, args: Vec<String>, command: Option<String>) -> PyResu
         py.detach(|| std::thread::sleep(std::time::Duration::from_millis(50)));
         if let Err(e) = py.check_signals() {
             eprintln!("\ninterrupted ({}): stopping the run; what it cached is kept", e.value(py));
-            // What the user's script printed before the run, then out at once. Not
-            // `std::process::exit`: that runs the C library's exit handlers (Mesa's, MuJoCo's)
-            // while the run's threads are still rendering and stepping, and it corrupted the heap
-            // (SIGSEGV or SIGABRT instead of 130 in 7 of 15 interrupts during D's collection).
-            // `_exit` ends the process as the binary's default SIGINT does; no unit is half
-            // written, since every one is written atomically.
-            for stream in ["stdout", "stderr"] {
-                let _ = py.import("sys").and_then(|sys| sys.getattr(stream)?.call_method0("flush"));
+            // What the user's script printed before the run, then out at once, as the binary's
+            // default SIGINT would (`std::process::exit` here corrupted the heap in 7 of 15
+            // interrupts during D's collection: see `exit_now`).
+            if let Ok(sys) = py.import("sys") {
+                for stream in ["stdout", "stderr"] {
+                    let _ = sys.getattr(stream).and_then(|s| s.call_method0("flush"));
+                }
             }
-            // SAFETY: `_exit` takes no pointers and does not return.
-            unsafe { libc::_exit(130) }
+            c2f::cli::exit_now(130)
         }
     }
 }

@@ -422,6 +422,16 @@ pub fn main() -> ExitCode {
     }
 }
 
+/// Ends the process now with `code`, while a run's threads may still be rendering and stepping:
+/// the stall watchdog's stop, and Ctrl-C in a run from Python. Not `std::process::exit`, whose
+/// atexit handlers (Mesa's, MuJoCo's) tear down under those threads and corrupted the heap
+/// (glibc abort or SIGSEGV, not `code`). Nothing needs flushing: cached units are atomic on disk
+/// and stderr is unbuffered (a caller with buffered streams of its own flushes them first).
+pub fn exit_now(code: i32) -> ! {
+    // SAFETY: `_exit` takes no pointers and does not return; no Rust state is used after it.
+    unsafe { libc::_exit(code) }
+}
+
 /// Runs a command line (`args` without the program name; `None`: the process's own) and
 /// returns the exit status, after printing any error: the binary's `main`, and `python -m c2f`.
 pub fn run_args(args: Option<Vec<String>>) -> i32 {

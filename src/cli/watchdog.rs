@@ -64,12 +64,7 @@ impl Watchdog {
                         g.0.elapsed().as_secs_f64(),
                         g.1
                     );
-                    // `_exit`, not `exit`: the run's other threads are still rendering and simulating,
-                    // and `exit`'s atexit handlers (Mesa's, MuJoCo's) tearing down under them corrupted
-                    // the heap now and then (glibc abort, no exit code). Cached units are already
-                    // atomic on disk, so nothing needs flushing but stderr, which is unbuffered.
-                    // SAFETY: `_exit` ends the process at once; no Rust state is used after it.
-                    unsafe { libc::_exit(1) };
+                    super::exit_now(1);
                 }
             }
         });
