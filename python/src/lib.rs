@@ -385,10 +385,10 @@ impl Estimator for PyEstimator {
                 .reshape([view.size, view.size, view.channels])
                 .map_err(|e| user_error(&name, e.to_string()))?;
             let tcp = PyArray1::from_slice(py, &view.tcp);
-            let pred: Option<Bound<'_, PyAny>> = match &view.prediction {
-                Some(p) => Some(PyArray1::from_vec(py, vec![p.pose.x, p.pose.y, p.pose.yaw]).into_any()),
-                None => None,
-            };
+            let pred: Option<Bound<'_, PyAny>> = view
+                .prediction
+                .as_ref()
+                .map(|p| PyArray1::from_vec(py, vec![p.pose.x, p.pose.y, p.pose.yaw]).into_any());
             let out = obj
                 .bind(py)
                 .call_method1("update", (img, tcp, pred))
