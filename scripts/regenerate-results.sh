@@ -53,18 +53,17 @@ for r in "" -centre; do   # builds nothing
   cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1,2}/ablations.json \
     results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-800$r
 done
-# Its 1600 level, so far at training seeds 0 and 1 for both objects and 2 for mug (one object per run: 45-60 min
-# on 2 cores, f at 1600 trajectories nearly all of it). Seeds 0 and 1 made one report with the 50, 200, 400 and
-# 800 levels of the same seeds; kettle at seed 2, then the 3-seed combination, are still to come.
-for run in 0:mug 0:kettle 1:mug 1:kettle 2:mug; do
+# Its 1600 level, one object and training seed per run (45-60 min each on 2 cores, f at 1600 trajectories nearly
+# all of it), made one report with the 50, 200, 400 and 800 levels of the same seeds.
+for run in 0:mug 0:kettle 1:mug 1:kettle 2:mug 2:kettle; do
   s=${run%%:*} o=${run#*:}
   cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects $o --seeds $s, --out results/ablation-d-size-1600/$o-seed-$s
   cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects $o --seeds $s, --pose-range centre --out results/ablation-d-size-1600-centre/$o-seed-$s   # episodes only
 done
 for r in "" -centre; do   # builds nothing
-  cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1}/ablations.json \
-    results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1}/ablations.json \
-    results/ablation-d-size-1600$r/{mug,kettle}-seed-{0,1}/ablations.json --out results/ablation-d-size-1600$r
+  cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1,2}/ablations.json \
+    results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1,2}/ablations.json \
+    results/ablation-d-size-1600$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-1600$r
 done
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
