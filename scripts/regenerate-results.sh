@@ -15,11 +15,18 @@ cargo run --release -- readings results/reaching.json results/reaching-centre.js
 cargo run --release -- readings results/imitation.json results/imitation-centre.json --stem imitation-readings
 cargo run --release -- bench ablation --factors d-size,schedule,budget,width,jitter,mc-k,e-size,input   # about 1.5 h on 2 cores
 cargo run --release -- bench ablation --factors d-size,schedule,budget,width,jitter,mc-k,e-size,input --pose-range centre --out results/ablation-centre   # episodes only
-# What the verdicts depend on: D's start sampling and the simulator's realism, under both readings.
-cargo run --release -- bench ablation --factors d-start --out results/ablation-d-start
-cargo run --release -- bench ablation --factors d-start --pose-range centre --out results/ablation-d-start-centre
-cargo run --release -- bench ablation --factors realism --out results/ablation-realism
-cargo run --release -- bench ablation --factors realism --pose-range centre --out results/ablation-realism-centre
+# What the verdicts depend on: D's start sampling and the simulator's realism, under both readings, one training
+# seed per run (about 13 min each on 2 cores; realism's base level is d-start's, read from the cache), made one
+# 3-seed report per factor and reading by `c2f combine` (builds nothing).
+for f in d-start realism; do
+  for s in 0 1 2; do
+    cargo run --release -- bench ablation --factors $f --seeds $s, --out results/ablation-$f/seed-$s
+    cargo run --release -- bench ablation --factors $f --seeds $s, --pose-range centre --out results/ablation-$f-centre/seed-$s   # episodes only
+  done
+  for r in "" -centre; do
+    cargo run --release -- combine results/ablation-$f$r/seed-{0,1,2}/ablations.json --out results/ablation-$f$r
+  done
+done
 # The data-efficiency curve with 3 training seeds, 10 to 200 trajectories (about 4 h of 2 cores cold).
 cargo run --release -- bench ablation --factors d-size --d-sizes 10,25,100,200 --seeds 3 --out results/ablation-d-size
 cargo run --release -- bench ablation --factors d-size --d-sizes 10,25,100,200 --seeds 3 --pose-range centre --out results/ablation-d-size-centre   # episodes only
