@@ -47,27 +47,21 @@ done
 for r in "" -centre; do   # the six runs made into one report: 50, 200 and 400 over 3 seeds (builds nothing)
   cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1,2}/ablations.json --out results/ablation-d-size-400$r
 done
-# Its 800 level, one object and training seed per run (about 65 min each on 2 cores: f at 800 trajectories takes
-# about an hour), made one report with the 50, 200 and 400 levels of the same seeds (`c2f combine` merges runs over
-# other objects as well as seeds; list mug's runs before kettle's, the order of `--objects mug,kettle`).
-for s in 0 1 2; do
-  for o in mug kettle; do
-    cargo run --release -- bench ablation --factors d-size --d-sizes 800 --objects $o --seeds $s, --out results/ablation-d-size-800/$o-seed-$s
-    cargo run --release -- bench ablation --factors d-size --d-sizes 800 --objects $o --seeds $s, --pose-range centre --out results/ablation-d-size-800-centre/$o-seed-$s   # episodes only
+# Its 800 and 1600 levels, one object and training seed per run (f at 800 trajectories takes about an hour on 2
+# cores, at 1600 45-60 min on the faster machines that ran it), each made one report with the levels below it over
+# the same seeds (`c2f combine` merges runs over other objects as well as seeds; list mug's runs before kettle's,
+# the order of `--objects mug,kettle`).
+for n in 800 1600; do
+  for s in 0 1 2; do
+    for o in mug kettle; do
+      cargo run --release -- bench ablation --factors d-size --d-sizes $n --objects $o --seeds $s, --out results/ablation-d-size-$n/$o-seed-$s
+      cargo run --release -- bench ablation --factors d-size --d-sizes $n --objects $o --seeds $s, --pose-range centre --out results/ablation-d-size-$n-centre/$o-seed-$s   # episodes only
+    done
   done
 done
 for r in "" -centre; do   # builds nothing
   cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1,2}/ablations.json \
     results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-800$r
-done
-# Its 1600 level, one object and training seed per run (45-60 min each on 2 cores, f at 1600 trajectories nearly
-# all of it), made one report with the 50, 200, 400 and 800 levels of the same seeds.
-for run in 0:mug 0:kettle 1:mug 1:kettle 2:mug 2:kettle; do
-  s=${run%%:*} o=${run#*:}
-  cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects $o --seeds $s, --out results/ablation-d-size-1600/$o-seed-$s
-  cargo run --release -- bench ablation --factors d-size --d-sizes 1600 --objects $o --seeds $s, --pose-range centre --out results/ablation-d-size-1600-centre/$o-seed-$s   # episodes only
-done
-for r in "" -centre; do   # builds nothing
   cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1,2}/ablations.json \
     results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1,2}/ablations.json \
     results/ablation-d-size-1600$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-1600$r
