@@ -66,10 +66,12 @@ for r in "" -centre; do   # builds nothing
     results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1,2}/ablations.json \
     results/ablation-d-size-1600$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-1600$r
 done
-# The 3200 level, begun: one object and training seed so far (f alone about 2.7 h of 2 cores); the other five runs
-# (kettle, seeds 1 and 2) and their combination with the levels below are to come, as for 800 and 1600.
-cargo run --release -- bench ablation --factors d-size --d-sizes 3200 --objects mug --seeds 0, --out results/ablation-d-size-3200/mug-seed-0
-cargo run --release -- bench ablation --factors d-size --d-sizes 3200 --objects mug --seeds 0, --pose-range centre --out results/ablation-d-size-3200-centre/mug-seed-0   # episodes only
+# The 3200 level, begun: training seed 0 so far (f alone 2.4-2.7 h of 2 cores per run); seeds 1 and 2 and the
+# combination with the levels below are to come, as for 800 and 1600.
+for o in mug kettle; do
+  cargo run --release -- bench ablation --factors d-size --d-sizes 3200 --objects $o --seeds 0, --out results/ablation-d-size-3200/$o-seed-0
+  cargo run --release -- bench ablation --factors d-size --d-sizes 3200 --objects $o --seeds 0, --pose-range centre --out results/ablation-d-size-3200-centre/$o-seed-0   # episodes only
+done
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
 cargo run --release -- bench ablation --factors width --seeds 3 --out results/ablation-width
