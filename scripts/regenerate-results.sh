@@ -66,7 +66,7 @@ for r in "" -centre; do   # builds nothing
     results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1,2}/ablations.json \
     results/ablation-d-size-1600$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-1600$r
 done
-# The 3200 level, begun: training seed 0 so far (f alone 2.4-2.7 h of 2 cores per run); seeds 1 and 2 and the
+# The 3200 level, begun: training seed 0 so far (f alone 2.5-2.9 h of 2 cores per run); seeds 1 and 2 and the
 # combination with the levels below are to come, as for 800 and 1600.
 for o in mug kettle; do
   cargo run --release -- bench ablation --factors d-size --d-sizes 3200 --objects $o --seeds 0, --out results/ablation-d-size-3200/$o-seed-0
