@@ -51,12 +51,14 @@ done
 # cores, at 1600 45-60 min on the faster machines that ran it), each made one report with the levels below it over
 # the same seeds (`c2f combine` merges runs over other objects as well as seeds; list mug's runs before kettle's,
 # the order of `--objects mug,kettle`).
+# One level's run for one object and training seed ($1 trajectories, object $2, seed $3), under both readings.
+d_size_run() {
+  cargo run --release -- bench ablation --factors d-size --d-sizes $1 --objects $2 --seeds $3, --out results/ablation-d-size-$1/$2-seed-$3
+  cargo run --release -- bench ablation --factors d-size --d-sizes $1 --objects $2 --seeds $3, --pose-range centre --out results/ablation-d-size-$1-centre/$2-seed-$3   # episodes only
+}
 for n in 800 1600; do
   for s in 0 1 2; do
-    for o in mug kettle; do
-      cargo run --release -- bench ablation --factors d-size --d-sizes $n --objects $o --seeds $s, --out results/ablation-d-size-$n/$o-seed-$s
-      cargo run --release -- bench ablation --factors d-size --d-sizes $n --objects $o --seeds $s, --pose-range centre --out results/ablation-d-size-$n-centre/$o-seed-$s   # episodes only
-    done
+    for o in mug kettle; do d_size_run $n $o $s; done
   done
 done
 for r in "" -centre; do   # builds nothing
@@ -68,10 +70,7 @@ for r in "" -centre; do   # builds nothing
 done
 # The 3200 level, begun: training seed 0 so far (f alone 2.5-2.9 h of 2 cores per run); seeds 1 and 2 and the
 # combination with the levels below are to come, as for 800 and 1600.
-for o in mug kettle; do
-  cargo run --release -- bench ablation --factors d-size --d-sizes 3200 --objects $o --seeds 0, --out results/ablation-d-size-3200/$o-seed-0
-  cargo run --release -- bench ablation --factors d-size --d-sizes 3200 --objects $o --seeds 0, --pose-range centre --out results/ablation-d-size-3200-centre/$o-seed-0   # episodes only
-done
+for o in mug kettle; do d_size_run 3200 $o 0; done
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
 cargo run --release -- bench ablation --factors width --seeds 3 --out results/ablation-width
