@@ -68,10 +68,18 @@ for r in "" -centre; do   # builds nothing
     results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1,2}/ablations.json \
     results/ablation-d-size-1600$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-1600$r
 done
-# The 3200 level, begun: training seed 0, and mug at seed 1, so far (f alone 2.5-2.9 h of 2 cores per run); the
-# other seeds' runs and the combination with the levels below are to come, as for 800 and 1600.
+# The 3200 level at training seed 0, and mug at seed 1 (each run 2.6-3.2 h of 2 cores from an empty cache, almost
+# all of it f), with seed 0's made one report with the seed-0 runs of every level below (builds nothing).
 for o in mug kettle; do d_size_run 3200 $o 0; done
 d_size_run 3200 mug 1
+for r in "" -centre; do
+  cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-0/ablations.json \
+    results/ablation-d-size-{800,1600,3200}$r/{mug,kettle}-seed-0/ablations.json --out results/ablation-d-size-3200$r/seed-0
+done
+# Not run yet (docs/results.md says why): the level's other three runs, then its 3-seed report.
+#   d_size_run 3200 kettle 1; for o in mug kettle; do d_size_run 3200 $o 2; done
+#   for r in "" -centre; do cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1,2}/ablations.json \
+#     results/ablation-d-size-{800,1600,3200}$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-3200$r; done
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
 cargo run --release -- bench ablation --factors width --seeds 3 --out results/ablation-width
