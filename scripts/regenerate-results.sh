@@ -76,7 +76,7 @@ for r in "" -centre; do
   cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-0/ablations.json \
     results/ablation-d-size-{800,1600,3200}$r/{mug,kettle}-seed-0/ablations.json --out results/ablation-d-size-3200$r/seed-0
 done
-# Not run yet (docs/results.md says why): the level's other three runs, then its 3-seed report.
+# Still to run (one per session: docs/results.md says why): the level's other three runs, then its 3-seed report.
 #   d_size_run 3200 kettle 1; for o in mug kettle; do d_size_run 3200 $o 2; done
 #   for r in "" -centre; do cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1,2}/ablations.json \
 #     results/ablation-d-size-{800,1600,3200}$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-3200$r; done
