@@ -68,7 +68,7 @@ for r in "" -centre; do   # builds nothing
     results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1,2}/ablations.json \
     results/ablation-d-size-1600$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-1600$r
 done
-# The 3200 level at training seeds 0 and 1 (each run 2.6-3.2 h of 2 cores from an empty cache, almost
+# The 3200 level at training seeds 0 and 1, and mug at seed 2 (each run 2.6-3.2 h of 2 cores from an empty cache, almost
 # all of it f), made one report with the same seeds' runs of every level below, seed 0's and seeds 0-1's (builds nothing).
 for o in mug kettle; do d_size_run 3200 $o 0; done
 for o in mug kettle; do d_size_run 3200 $o 1; done
@@ -78,8 +78,9 @@ for r in "" -centre; do
   cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1}/ablations.json \
     results/ablation-d-size-{800,1600,3200}$r/{mug,kettle}-seed-{0,1}/ablations.json --out results/ablation-d-size-3200$r/seeds-0-1
 done
-# Still to run (one per session: docs/results.md says why): the level's seed-2 runs, then its 3-seed report.
-#   for o in mug kettle; do d_size_run 3200 $o 2; done
+d_size_run 3200 mug 2
+# Still to run (one per session: docs/results.md says why): kettle at seed 2, then the level's 3-seed report.
+#   d_size_run 3200 kettle 2
 #   for r in "" -centre; do cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1,2}/ablations.json \
 #     results/ablation-d-size-{800,1600,3200}$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-3200$r; done
 # How the training schedule was chosen: its factor over all seven reaching objects.
