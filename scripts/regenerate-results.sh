@@ -68,21 +68,15 @@ for r in "" -centre; do   # builds nothing
     results/ablation-d-size-800$r/{mug,kettle}-seed-{0,1,2}/ablations.json \
     results/ablation-d-size-1600$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-1600$r
 done
-# The 3200 level at training seeds 0 and 1, and mug at seed 2 (each run 2.6-3.2 h of 2 cores from an empty cache, almost
-# all of it f), made one report with the same seeds' runs of every level below, seed 0's and seeds 0-1's (builds nothing).
-for o in mug kettle; do d_size_run 3200 $o 0; done
-for o in mug kettle; do d_size_run 3200 $o 1; done
-for r in "" -centre; do
-  cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-0/ablations.json \
-    results/ablation-d-size-{800,1600,3200}$r/{mug,kettle}-seed-0/ablations.json --out results/ablation-d-size-3200$r/seed-0
-  cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1}/ablations.json \
-    results/ablation-d-size-{800,1600,3200}$r/{mug,kettle}-seed-{0,1}/ablations.json --out results/ablation-d-size-3200$r/seeds-0-1
+# The 3200 level, the same way (each run 2.5-3.0 h of 2 cores from an empty cache, almost all of it f: one per
+# session here, docs/results.md says why), made one report with the same seeds' runs of every level below.
+for s in 0 1 2; do
+  for o in mug kettle; do d_size_run 3200 $o $s; done
 done
-d_size_run 3200 mug 2
-# Still to run (one per session: docs/results.md says why): kettle at seed 2, then the level's 3-seed report.
-#   d_size_run 3200 kettle 2
-#   for r in "" -centre; do cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1,2}/ablations.json \
-#     results/ablation-d-size-{800,1600,3200}$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-3200$r; done
+for r in "" -centre; do   # builds nothing
+  cargo run --release -- combine results/ablation-d-size-400$r/{seed,d200-seed}-{0,1,2}/ablations.json \
+    results/ablation-d-size-{800,1600,3200}$r/{mug,kettle}-seed-{0,1,2}/ablations.json --out results/ablation-d-size-3200$r
+done
 # How the training schedule was chosen: its factor over all seven reaching objects.
 cargo run --release -- bench ablation --factors schedule --objects mug,shoe,truck,kettle,cereal,stapler,teapot --poses 5 --out results/ablation-schedule
 cargo run --release -- bench ablation --factors width --seeds 3 --out results/ablation-width
